@@ -1,0 +1,125 @@
+//! The closure library: constitutive models that turn a local state (φ, Θ, γ̇)
+//! into pressure, viscosities, conductivities and dissipation.
+//!
+//! A closure is a *stack* of parts, in the manner of OpenFOAM's run-time
+//! selectable kinetic-theory sub-models: a radial distribution function
+//! ([`radial`]), an effective-restitution model ([`restitution`]), the
+//! Garzó–Dufty 1999 transport coefficients ([`garzo_dufty`]), an optional
+//! stress-ratio correction ([`stress_ratio`]), an optional dissipation length
+//! ([`dissipation_length`]) and an optional frictional stress ([`frictional`]).
+//! The dense-flow μ(I) rheology ([`mu_i`]) is a closure of its own kind: it has
+//! no granular temperature. The stack is described by a TOML file
+//! (`closures/*.toml`), parsed by [`spec`].
+//!
+//! Everything the solvers call goes through the [`Closure`] trait; the
+//! homogeneous steady simple-shear solver is in [`simple_shear`].
+
+pub mod dissipation_length;
+pub mod frictional;
+pub mod garzo_dufty;
+pub mod kinetic_stack;
+pub mod mu_i;
+pub mod radial;
+pub mod restitution;
+pub mod simple_shear;
+pub mod spec;
+pub mod stress_ratio;
+
+
+
+use serde::{Deserialize, Serialize};
+
+/// Particle material: the constants a closure needs besides the local state.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    /// Normal coefficient of restitution e ∈ (0, 1].
+    pub e: f64,
+    /// Interparticle (Coulomb) friction coefficient μ ≥ 0.
+    #[serde(default)]
+    pub mu: f64,
+    /// Particle diameter d [m].
+    #[serde(default = "unit")]
+    pub d: f64,
+    /// Particle (material) density ρ_s [kg/m³].
+    #[serde(default = "unit")]
+    pub rho_s: f64,
+}
+
+fn unit() -> f64 {
+    1.0
+}
+
+/// The local state of one cell or point, as the solvers hand it to a closure.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct LocalState {
+    /// Solids volume fraction φ.
+    pub phi: f64,
+    /// Granular temperature Θ [m²/s²] (ignored by closures of kind [`ClosureKind::Rheology`]).
+    pub theta: f64,
+    /// Shear rate γ̇ = √(2 S:S) [1/s]; equals |du/dy| in simple shear.
+    pub shear_rate: f64,
+    /// Velocity divergence ∇·u [1/s] (enters the cooling rate through ζ_U).
+    pub div_u: f64,
+    /// Pressure p [Pa]. Only read by closures of kind [`ClosureKind::Rheology`],
+    /// for which p is a flow field rather than an equation of state.
+    pub pressure: f64,
+}
+
+/// The constitutive response at one point. σ = −p I + 2 μ_s S + μ_b (∇·u) I,
+/// q = −κ ∇Θ − κ_φ ∇φ.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize)]
+pub struct Response {
+    /// Solids pressure p [Pa] (kinetic + collisional + frictional).
+    pub pressure: f64,
+    /// ∂p/∂φ at fixed Θ [Pa], for the pressure-correction equation (MFIX's P_s,p).
+    pub dp_dphi: f64,
+    /// Shear viscosity μ_s [Pa s] (includes stress-ratio corrections and friction).
+    pub shear_viscosity: f64,
+    /// Bulk viscosity μ_b [Pa s].
+    pub bulk_viscosity: f64,
+    /// Thermal conductivity κ [kg/(m s)] multiplying ∇Θ in q.
+    pub conductivity: f64,
+    /// Coefficient κ_φ [kg m/s³] of ∇φ in q (GD99's ∇n term, κ0 Θ μ*/φ).
+    pub conductivity_phi: f64,
+    /// Collisional dissipation rate Γ [W/m³] (includes the ζ_U ∇·u part).
+    pub dissipation: f64,
+    /// Radial distribution function at contact g0 used.
+    pub g0: f64,
+    /// Restitution coefficient used in the dissipation.
+    pub e_dissipation: f64,
+}
+
+/// How a closure treats the granular temperature, which decides which
+/// equations a solver must carry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClosureKind {
+    /// Kinetic theory: p = p(φ, Θ) and Θ obeys its transport equation.
+    KineticTheory,
+    /// Kinetic theory whose Θ is algebraic, Θ = Θ(φ, γ̇) (local equilibrium,
+    /// e.g. Chialvo–Sundaresan 2013); no energy equation is solved.
+    AlgebraicTemperature,
+    /// Dense rheology (μ(I)): no Θ; p is a flow field, τ = μ(I) p.
+    Rheology,
+}
+
+/// A complete closure, as the solvers see it.
+pub trait Closure: Send + Sync {
+    /// Human-readable name (from the closure file).
+    fn name(&self) -> &str;
+    /// The particle material.
+    fn material(&self) -> &Material;
+    /// Which equations a solver must carry.
+    fn kind(&self) -> ClosureKind;
+    /// Solids fraction at which the closure's pressure diverges (φ_c, φ_max);
+    /// admissible states have φ ∈ [0, phi_limit).
+    fn phi_limit(&self) -> f64;
+    /// Constitutive response at one point.
+    fn response(&self, state: &LocalState) -> Response;
+    /// Local-equilibrium temperature for [`ClosureKind::AlgebraicTemperature`]
+    /// closures; `None` for the others.
+    fn algebraic_theta(&self, phi: f64, shear_rate: f64) -> Option<f64>;
+    /// The parameters, for provenance records in output files.
+    fn parameters(&self) -> serde_json::Value;
+}

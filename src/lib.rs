@@ -1,0 +1,18 @@
+//! granflow: continuum simulation of dense and dilute granular flows with
+//! interchangeable kinetic-theory closures, calibrated against an embedded
+//! DEM shear cell.
+//!
+//! - [`closures`]: the closure library (g0 models, Garzó–Dufty 1999, restitution
+//!   models, stress-ratio corrections, μ(I), frictional stress) and the
+//!   homogeneous steady simple-shear solver.
+//! - [`dem`]: the embedded DEM shear cell (Lees–Edwards, spring-dashpot contacts).
+//! - [`fv`]: the finite-volume solver for mass, momentum and granular temperature.
+//! - [`cli`]: the command-line front end used by the `granflow` binary.
+
+pub mod cli;
+pub mod closures;
+pub mod dem;
+pub mod fv;
+pub mod input;
+pub mod io;
+pub mod provenance;
