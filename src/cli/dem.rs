@@ -1,9 +1,127 @@
-//! `granflow dem ...`: placeholder until the DEM shear cell (issue 3) lands.
-use clap::Subcommand;
+//! `granflow dem ...`: run DEM shear-cell cases and the benchmark.
+
+use crate::dem::case::load_case;
+use crate::dem::run::{run_case, RunOptions};
+use clap::{Args, Subcommand};
+use std::path::PathBuf;
 
 #[derive(Debug, Subcommand)]
-pub enum DemCommand {}
+pub enum DemCommand {
+    /// Run a shear-cell case: writes summary.json, timeseries.csv, g_r.csv, checkpoints and
+    /// VTK particle files under --out.
+    Run(RunArgs),
+    /// Benchmark: the reference case for a fixed number of steps, single thread and all
+    /// threads; prints particle-steps per second.
+    Bench(BenchArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Case file (TOML).
+    pub case: PathBuf,
+    /// Override a case key, e.g. --set run.dt=1e-4 --set shear.rate=0.5 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Output directory.
+    #[arg(long, default_value = "out/dem")]
+    pub out: PathBuf,
+    /// Continue from a checkpoint written by the same case.
+    #[arg(long)]
+    pub restart: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Case file (default: the bundled reference point).
+    #[arg(default_value = "cases/dem/reference-3d.toml")]
+    pub case: PathBuf,
+    /// Shear steps timed (after packing).
+    #[arg(long, default_value_t = 5000)]
+    pub steps: u64,
+    /// Override a case key (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Output directory for the bench runs.
+    #[arg(long, default_value = "out/dem-bench")]
+    pub out: PathBuf,
+}
 
 pub fn run(c: DemCommand) -> anyhow::Result<()> {
-    match c {}
+    match c {
+        DemCommand::Run(a) => {
+            let case = load_case(&a.case, &a.set)?;
+            let summary = run_case(
+                &case,
+                &RunOptions {
+                    out: a.out.clone(),
+                    restart: a.restart,
+                    max_steps: None,
+                },
+            )?;
+            print_headline(&summary);
+            println!("wrote {}", a.out.join("summary.json").display());
+            Ok(())
+        }
+        DemCommand::Bench(a) => bench(a),
+    }
+}
+
+fn print_headline(s: &serde_json::Value) {
+    let g = |k: &str| s.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+    println!(
+        "p = {:.6e} ± {:.2e}   shear stress = {:.6e} ± {:.2e}   mu = {:.4} ± {:.4}   theta = {:.6e} ± {:.2e}   Z = {:.3}",
+        g("p"),
+        g("p_err"),
+        g("shear_stress"),
+        g("shear_stress_err"),
+        g("stress_ratio"),
+        g("stress_ratio_err"),
+        g("theta"),
+        g("theta_err"),
+        g("z")
+    );
+    println!("particle-steps per second: {:.4e}", g("particle_steps_per_second"));
+}
+
+fn bench(a: BenchArgs) -> anyhow::Result<()> {
+    // The run must be long enough for the summary's averaging window: put the whole timed run
+    // in the window and sample rarely so measuring costs < 1 %.
+    let mut sets = a.set.clone();
+    sets.push("run.transient=0.0".into());
+    sets.push("run.sample_every=1000".into());
+    sets.push("output.vtk_every=0".into());
+    sets.push("output.checkpoint_every=0".into());
+    let base = load_case(&a.case, &sets)?;
+    let dt = base.run.dt;
+    sets.push(format!("run.duration={}", a.steps as f64 * dt));
+    sets.push(format!("run.blocks={}", (a.steps / 1000 / 2).max(2)));
+    let case = load_case(&a.case, &sets)?;
+    let all = rayon::current_num_threads();
+    let mut results = Vec::new();
+    for threads in [1, all] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+        let out = a.out.join(format!("threads-{threads}"));
+        let summary = pool.install(|| {
+            run_case(
+                &case,
+                &RunOptions {
+                    out,
+                    restart: None,
+                    max_steps: None,
+                },
+            )
+        })?;
+        let pss = summary["particle_steps_per_second"].as_f64().unwrap_or(f64::NAN);
+        println!(
+            "threads = {threads}: {pss:.4e} particle-steps/s ({} particles, {} steps, wall {:.2} s)",
+            case.particles.n,
+            a.steps,
+            summary["wall_time_s"].as_f64().unwrap_or(f64::NAN)
+        );
+        results.push((threads, pss));
+        if all == 1 {
+            break;
+        }
+    }
+    Ok(())
 }

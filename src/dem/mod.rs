@@ -1,1 +1,25 @@
-//! The embedded DEM shear cell (spec: shared/spec/dem.md). Owned by the DEM work (issue 3).
+//! The embedded DEM shear cell (spec: shared/spec/dem.md): frictional disks (2D) and spheres
+//! (3D) from one const-generic source, linear or Hertz–Tsuji contacts with a Cundall–Strack
+//! tangential spring, Lees–Edwards homogeneous shear (steady, oscillatory, constant pressure),
+//! cell + Verlet lists, rayon threads, block-averaged rheology.
+//!
+//! Data flow: [`case`] (TOML) → [`packing`] → [`cell::ShearCell`] advanced by velocity Verlet
+//! ([`cell`]) with pair forces from [`forces`] ([`contact`] law, [`neighbour`] list, Lees–Edwards
+//! [`lees_edwards`] images) → [`measure`] samples → [`average`] → [`output`]; [`run`] drives it
+//! and writes [`checkpoint`]s.
+
+pub mod average;
+pub mod case;
+pub mod cell;
+pub mod checkpoint;
+pub mod contact;
+pub mod forces;
+pub mod lees_edwards;
+pub mod measure;
+pub mod neighbour;
+pub mod output;
+pub mod packing;
+pub mod particles;
+pub mod rng;
+pub mod run;
+pub mod spin;

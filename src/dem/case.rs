@@ -1,0 +1,446 @@
+//! DEM case files: TOML → validated parameters. Every key can be overridden from the command
+//! line (`--set run.dt=1e-4`, dotted keys for tables, values parsed as TOML).
+
+use super::contact::{
+    hertz_collision_time, linear_collision_time, restitution_beta, tsuji_alpha, ContactLaw,
+    HistoryRotation, NormalDamping, NormalLaw,
+};
+use super::spin::particle_volume;
+use crate::input::{check_range, parse_toml, InputError};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Smallest t_c / dt accepted (spec dem.md: N_c ≥ 20).
+pub const MIN_STEPS_PER_COLLISION: f64 = 20.0;
+/// Random close packing bounds (3D spheres 0.74 is the FCC limit; 2D disks 0.9069 hexagonal).
+const PHI_MAX_3D: f64 = 0.74;
+const PHI_MAX_2D: f64 = 0.9069;
+
+/// A DEM shear-cell case.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DemCase {
+    /// 2 (disks) or 3 (spheres).
+    pub dimension: usize,
+    /// Seed of the packing and the initial velocities.
+    pub seed: u64,
+    pub particles: ParticlesSpec,
+    pub contact: ContactSpec,
+    pub shear: ShearSpec,
+    /// Optional constant-pressure control of the box height.
+    pub servo: Option<ServoSpec>,
+    pub run: RunSpec,
+    #[serde(default)]
+    pub packing: PackingSpec,
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+/// Particle sizes, number and solid fraction.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticlesSpec {
+    pub n: usize,
+    /// Solid (area) fraction.
+    pub phi: f64,
+    /// Diameter of the small (or only) species.
+    pub diameter: f64,
+    /// Large over small diameter (1: monodisperse).
+    #[serde(default = "one")]
+    pub size_ratio: f64,
+    /// Number fraction of large particles.
+    #[serde(default = "half")]
+    pub fraction_large: f64,
+    /// Material density ρ_s (mass per volume; per area in 2D).
+    pub density: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn half() -> f64 {
+    0.5
+}
+fn two_sevenths() -> f64 {
+    2.0 / 7.0
+}
+
+/// Elastic normal law.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum NormalModel {
+    Linear,
+    Hertz,
+}
+
+/// Tangential history rotation.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum HistoryModel {
+    /// Project into the tangent plane (LAMMPS gran/hooke/history).
+    Project,
+    /// Project and keep the length.
+    Rotate,
+}
+
+fn project() -> HistoryModel {
+    HistoryModel::Project
+}
+
+/// Contact parameters. Give the normal damping either as `gamma_n` (with `gamma_t`, LAMMPS
+/// convention: dashpot force m_eff γ v) or as `restitution` (with `gamma_t_ratio` = γ_t/γ_n).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSpec {
+    pub normal: NormalModel,
+    /// Normal stiffness (force/length for linear, force/length^{3/2} for Hertz).
+    pub k_n: f64,
+    /// k_t / k_n (default 2/7).
+    #[serde(default = "two_sevenths")]
+    pub k_t_ratio: f64,
+    /// Coulomb friction coefficient.
+    pub mu: f64,
+    pub gamma_n: Option<f64>,
+    pub gamma_t: Option<f64>,
+    pub restitution: Option<f64>,
+    pub gamma_t_ratio: Option<f64>,
+    #[serde(default = "project")]
+    pub history: HistoryModel,
+}
+
+/// Shear protocol.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+#[serde(tag = "mode", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ShearSpec {
+    /// Constant shear rate.
+    Steady { rate: f64 },
+    /// γ(t) = amplitude · cos(omega t).
+    Oscillatory { amplitude: f64, omega: f64 },
+}
+
+/// Constant-pressure servo.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServoSpec {
+    /// Target pressure.
+    pub pressure: f64,
+    /// Gain g: L̇_y/L_y = g (p − p_target)/p_target.
+    pub gain: f64,
+}
+
+/// Time stepping and averaging.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    pub dt: f64,
+    /// Total simulated time after packing (strain = γ̇ · duration for steady shear).
+    pub duration: f64,
+    /// Time discarded before averaging.
+    pub transient: f64,
+    /// Steps between samples.
+    pub sample_every: u64,
+    /// Number of blocks for the error bars.
+    pub blocks: usize,
+    /// Neighbour-list skin in mean diameters.
+    #[serde(default = "default_skin")]
+    pub skin: f64,
+    /// Initial peculiar velocities: Gaussian with Θ = initial_theta (γ̇ d)² (steady) or
+    /// (γ0 ω d)² (oscillatory).
+    #[serde(default = "default_theta0")]
+    pub initial_theta: f64,
+}
+
+fn default_skin() -> f64 {
+    0.3
+}
+fn default_theta0() -> f64 {
+    0.01
+}
+
+/// Packing procedure lengths.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PackingSpec {
+    pub growth_steps: u64,
+    pub relax_steps: u64,
+}
+
+impl Default for PackingSpec {
+    fn default() -> Self {
+        Self {
+            growth_steps: 20_000,
+            relax_steps: 2_000,
+        }
+    }
+}
+
+/// Output cadence (0 disables).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Steps between VTK particle files.
+    #[serde(default)]
+    pub vtk_every: u64,
+    /// Steps between checkpoints (one is always written at the end).
+    #[serde(default)]
+    pub checkpoint_every: u64,
+}
+
+/// Apply `key=value` overrides (dotted keys, TOML values; a value that is not valid TOML is
+/// taken as a string) to a parsed case table.
+pub fn apply_overrides(path: &Path, table: &mut toml::Table, sets: &[String]) -> Result<(), InputError> {
+    for kv in sets {
+        let Some((key, value)) = kv.split_once('=') else {
+            return Err(InputError::Parse {
+                path: path.to_owned(),
+                message: format!("--set `{kv}`: expected key=value"),
+            });
+        };
+        let key = key.trim();
+        let parsed: toml::Value = match format!("v = {}", value.trim()).parse::<toml::Table>() {
+            Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(value.to_owned())),
+            Err(_) => toml::Value::String(value.trim().to_owned()),
+        };
+        let parts: Vec<&str> = key.split('.').collect();
+        let mut t = &mut *table;
+        for part in &parts[..parts.len() - 1] {
+            let entry = t
+                .entry(part.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            t = match entry {
+                toml::Value::Table(tt) => tt,
+                _ => {
+                    return Err(InputError::Parse {
+                        path: path.to_owned(),
+                        message: format!("--set `{kv}`: `{part}` is not a table"),
+                    })
+                }
+            };
+        }
+        t.insert(parts[parts.len() - 1].to_owned(), parsed);
+    }
+    Ok(())
+}
+
+/// Read a case file, apply overrides, validate.
+pub fn load_case(path: &Path, sets: &[String]) -> Result<DemCase, InputError> {
+    let text = std::fs::read_to_string(path).map_err(|source| InputError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    let case: DemCase = if sets.is_empty() {
+        parse_toml(path, &text)?
+    } else {
+        let mut table: toml::Table = parse_toml(path, &text)?;
+        apply_overrides(path, &mut table, sets)?;
+        let merged = toml::to_string(&table).map_err(|e| InputError::Parse {
+            path: path.to_owned(),
+            message: e.to_string(),
+        })?;
+        parse_toml(path, &merged)?
+    };
+    case.validate(path)?;
+    Ok(case)
+}
+
+fn range_err(path: &Path, key: &str, value: impl ToString, allowed: impl Into<String>) -> InputError {
+    InputError::Range {
+        path: path.to_owned(),
+        key: key.to_owned(),
+        value: value.to_string(),
+        allowed: allowed.into(),
+    }
+}
+
+impl DemCase {
+    /// Characteristic shear rate: γ̇ (steady) or γ0 ω (oscillatory).
+    pub fn rate_scale(&self) -> f64 {
+        match self.shear {
+            ShearSpec::Steady { rate } => rate,
+            ShearSpec::Oscillatory { amplitude, omega } => amplitude * omega,
+        }
+    }
+
+    /// Mass of a small particle.
+    pub fn small_mass(&self) -> f64 {
+        self.particles.density * particle_volume(self.dimension, 0.5 * self.particles.diameter)
+    }
+
+    /// Mean diameter.
+    pub fn mean_diameter(&self) -> f64 {
+        let p = &self.particles;
+        p.diameter * (1.0 + p.fraction_large * (p.size_ratio - 1.0))
+    }
+
+    /// The contact law (damping resolved from the inputs).
+    pub fn contact_law(&self) -> ContactLaw {
+        let c = &self.contact;
+        let normal = match c.normal {
+            NormalModel::Linear => NormalLaw::Linear { k_n: c.k_n },
+            NormalModel::Hertz => NormalLaw::Hertz { k_n: c.k_n },
+        };
+        let (damping, gamma_t_ratio) = match (c.gamma_n, c.restitution, c.normal) {
+            (Some(g), _, _) => (
+                NormalDamping::PerMass { gamma_n: g },
+                if g > 0.0 { c.gamma_t.unwrap_or(0.0) / g } else { 0.0 },
+            ),
+            (None, Some(e), NormalModel::Linear) => (
+                NormalDamping::Restitution {
+                    beta: restitution_beta(e),
+                },
+                c.gamma_t_ratio.unwrap_or(0.0),
+            ),
+            (None, Some(e), NormalModel::Hertz) => (
+                NormalDamping::Tsuji {
+                    alpha: tsuji_alpha(e),
+                },
+                c.gamma_t_ratio.unwrap_or(0.0),
+            ),
+            (None, None, _) => unreachable!("validate() requires gamma_n or restitution"),
+        };
+        ContactLaw {
+            normal,
+            damping,
+            k_t: c.k_t_ratio * c.k_n,
+            gamma_t_ratio,
+            mu: c.mu,
+            rotation: match c.history {
+                HistoryModel::Project => HistoryRotation::Project,
+                HistoryModel::Rotate => HistoryRotation::Rotate,
+            },
+            dt: self.run.dt,
+        }
+    }
+
+    /// Binary collision time of two small particles (the shortest in the packing); for Hertz
+    /// at the impact speed γ̇ d (the velocity scale of the shear flow).
+    pub fn collision_time(&self) -> f64 {
+        let m_eff = 0.5 * self.small_mass();
+        let law = self.contact_law();
+        match (law.normal, law.damping) {
+            (NormalLaw::Linear { k_n }, NormalDamping::PerMass { gamma_n }) => {
+                linear_collision_time(k_n, m_eff, gamma_n)
+            }
+            (NormalLaw::Linear { k_n }, NormalDamping::Restitution { beta }) => {
+                linear_collision_time(k_n, m_eff, beta * (k_n / m_eff).sqrt())
+            }
+            (NormalLaw::Hertz { k_n }, NormalDamping::Tsuji { alpha }) => hertz_collision_time(
+                k_n,
+                m_eff,
+                alpha,
+                self.rate_scale() * self.particles.diameter,
+            ),
+            _ => f64::NAN,
+        }
+    }
+
+    /// Check every value against its allowed range.
+    pub fn validate(&self, path: &Path) -> Result<(), InputError> {
+        let inf = f64::INFINITY;
+        if self.dimension != 2 && self.dimension != 3 {
+            return Err(range_err(path, "dimension", self.dimension, "allowed values are 2 and 3"));
+        }
+        let p = &self.particles;
+        if p.n < 2 {
+            return Err(range_err(path, "particles.n", p.n, "allowed range is [2, ∞)"));
+        }
+        let phi_max = if self.dimension == 3 { PHI_MAX_3D } else { PHI_MAX_2D };
+        check_range(path, "particles.phi", p.phi, 0.0, true, phi_max, true)?;
+        check_range(path, "particles.diameter", p.diameter, 0.0, true, inf, true)?;
+        check_range(path, "particles.size_ratio", p.size_ratio, 1.0, false, 10.0, false)?;
+        check_range(path, "particles.fraction_large", p.fraction_large, 0.0, false, 1.0, false)?;
+        check_range(path, "particles.density", p.density, 0.0, true, inf, true)?;
+        let c = &self.contact;
+        check_range(path, "contact.k_n", c.k_n, 0.0, true, inf, true)?;
+        check_range(path, "contact.mu", c.mu, 0.0, false, inf, true)?;
+        let kt_lo_open = c.mu > 0.0;
+        check_range(path, "contact.k_t_ratio", c.k_t_ratio, 0.0, kt_lo_open, inf, true)?;
+        match (c.gamma_n, c.restitution) {
+            (Some(_), Some(_)) | (None, None) => {
+                return Err(range_err(
+                    path,
+                    "contact.gamma_n / contact.restitution",
+                    "both or neither",
+                    "give exactly one of them",
+                ))
+            }
+            (Some(g), None) => {
+                if c.normal == NormalModel::Hertz {
+                    return Err(range_err(
+                        path,
+                        "contact.gamma_n",
+                        g,
+                        "Hertz contacts take `restitution` (Tsuji damping), not gamma_n",
+                    ));
+                }
+                check_range(path, "contact.gamma_n", g, 0.0, false, inf, true)?;
+                if c.gamma_t_ratio.is_some() {
+                    return Err(range_err(
+                        path,
+                        "contact.gamma_t_ratio",
+                        c.gamma_t_ratio.unwrap_or(0.0),
+                        "with gamma_n give gamma_t (LAMMPS convention) instead",
+                    ));
+                }
+                let gt = c.gamma_t.unwrap_or(0.0);
+                check_range(path, "contact.gamma_t", gt, 0.0, false, inf, true)?;
+                if g == 0.0 && gt > 0.0 {
+                    return Err(range_err(path, "contact.gamma_t", gt, "must be 0 when gamma_n = 0"));
+                }
+            }
+            (None, Some(e)) => {
+                check_range(path, "contact.restitution", e, 0.0, true, 1.0, false)?;
+                if c.gamma_t.is_some() {
+                    return Err(range_err(
+                        path,
+                        "contact.gamma_t",
+                        c.gamma_t.unwrap_or(0.0),
+                        "with restitution give gamma_t_ratio instead",
+                    ));
+                }
+                check_range(path, "contact.gamma_t_ratio", c.gamma_t_ratio.unwrap_or(0.0), 0.0, false, inf, true)?;
+            }
+        }
+        match self.shear {
+            ShearSpec::Steady { rate } => check_range(path, "shear.rate", rate, 0.0, true, inf, true)?,
+            ShearSpec::Oscillatory { amplitude, omega } => {
+                check_range(path, "shear.amplitude", amplitude, 0.0, true, inf, true)?;
+                check_range(path, "shear.omega", omega, 0.0, true, inf, true)?;
+                let period = 2.0 * std::f64::consts::PI / omega;
+                let dt_sample = self.run.sample_every as f64 * self.run.dt;
+                if period < 20.0 * dt_sample {
+                    return Err(range_err(
+                        path,
+                        "run.sample_every",
+                        self.run.sample_every,
+                        format!("needs at least 20 samples per period 2π/ω = {period:.4}"),
+                    ));
+                }
+            }
+        }
+        if let Some(s) = &self.servo {
+            check_range(path, "servo.pressure", s.pressure, 0.0, true, inf, true)?;
+            check_range(path, "servo.gain", s.gain, 0.0, true, inf, true)?;
+        }
+        let r = &self.run;
+        let t_c = self.collision_time();
+        check_range(path, "run.dt", r.dt, 0.0, true, t_c / MIN_STEPS_PER_COLLISION, false)?;
+        check_range(path, "run.duration", r.duration, 0.0, true, inf, true)?;
+        check_range(path, "run.transient", r.transient, 0.0, false, r.duration, true)?;
+        check_range(path, "run.skin", r.skin, 0.0, true, 2.0, false)?;
+        check_range(path, "run.initial_theta", r.initial_theta, 0.0, false, inf, true)?;
+        if r.sample_every == 0 {
+            return Err(range_err(path, "run.sample_every", 0, "allowed range is [1, ∞)"));
+        }
+        let samples = ((r.duration - r.transient) / (r.sample_every as f64 * r.dt)).floor();
+        if r.blocks < 2 || samples < 2.0 * r.blocks as f64 {
+            return Err(range_err(
+                path,
+                "run.blocks",
+                r.blocks,
+                format!("need ≥ 2 blocks of ≥ 2 samples; the window holds {samples} samples"),
+            ));
+        }
+        Ok(())
+    }
+}

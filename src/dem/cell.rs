@@ -1,0 +1,190 @@
+//! The shear cell: particles in a Lees–Edwards box driven by a shear protocol, advanced by
+//! velocity Verlet (kick–drift–force–kick, as LAMMPS `fix nve/sphere`: the dashpots see the
+//! half-step velocities).
+
+use super::forces::{ContactSums, ForceField};
+use super::lees_edwards::LeesEdwardsBox;
+use super::neighbour::NeighbourError;
+use super::particles::Particles;
+use super::spin::assert_dimension;
+use rayon::prelude::*;
+
+/// How the box is sheared.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Protocol {
+    /// Constant rate γ̇.
+    Steady { rate: f64 },
+    /// γ(t) = γ0 cos ωt (closures.md §7), so γ̇(t) = −γ0 ω sin ωt.
+    Oscillatory { amplitude: f64, omega: f64 },
+}
+
+/// Constant-pressure control of the box height: L̇_y / L_y = g (p − p_target)/p_target,
+/// applied as an affine dilation of y (the relaxation time of the box is ~1/g).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Servo {
+    pub pressure: f64,
+    pub gain: f64,
+}
+
+/// Error while advancing the cell.
+#[derive(Debug, thiserror::Error)]
+pub enum StepError {
+    #[error(transparent)]
+    Neighbour(#[from] NeighbourError),
+}
+
+/// Full state of a running shear cell.
+#[derive(Clone, Debug)]
+pub struct ShearCell<const D: usize> {
+    pub p: Particles<D>,
+    pub bx: LeesEdwardsBox<D>,
+    pub forces: ForceField<D>,
+    pub protocol: Protocol,
+    pub servo: Option<Servo>,
+    pub dt: f64,
+    /// Steps taken since t = 0.
+    pub step: u64,
+    /// Accumulated strain ∫γ̇ dt (steady) or γ(t) (oscillatory).
+    pub strain: f64,
+    /// Contact sums of the last force evaluation that measured them.
+    pub sums: ContactSums,
+}
+
+impl<const D: usize> ShearCell<D> {
+    /// A cell at t = 0; the box state is set from the protocol and forces are evaluated once.
+    pub fn new(
+        p: Particles<D>,
+        bx: LeesEdwardsBox<D>,
+        forces: ForceField<D>,
+        protocol: Protocol,
+        servo: Option<Servo>,
+        dt: f64,
+    ) -> Result<Self, StepError> {
+        let mut cell = Self::assemble(p, bx, forces, protocol, servo, dt);
+        cell.set_shear_state(0.0, 0.0);
+        cell.forces.update_list(&cell.p, &cell.bx)?;
+        cell.sums = cell.forces.compute(&mut cell.p, &cell.bx, true);
+        Ok(cell)
+    }
+
+    /// The parts put together as they are, at step 0, without a force evaluation (for
+    /// restoring a checkpoint, which then overwrites the dynamic state).
+    pub fn assemble(
+        p: Particles<D>,
+        bx: LeesEdwardsBox<D>,
+        forces: ForceField<D>,
+        protocol: Protocol,
+        servo: Option<Servo>,
+        dt: f64,
+    ) -> Self {
+        const { assert_dimension(D) };
+        Self {
+            p,
+            bx,
+            forces,
+            protocol,
+            servo,
+            dt,
+            step: 0,
+            strain: 0.0,
+            sums: ContactSums::default(),
+        }
+    }
+
+    /// Time t = step · dt.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.dt
+    }
+
+    /// Current shear rate γ̇(t).
+    pub fn rate(&self) -> f64 {
+        self.bx.rate
+    }
+
+    /// Box offset and rate at time t, advanced from the state at t − dt.
+    fn set_shear_state(&mut self, t: f64, dt: f64) {
+        match self.protocol {
+            Protocol::Steady { rate } => {
+                self.bx.rate = rate;
+                self.bx.offset = self.bx.wrap_offset(self.bx.offset + rate * self.bx.l[1] * dt);
+                self.strain += rate * dt;
+            }
+            Protocol::Oscillatory { amplitude, omega } => {
+                self.strain = amplitude * (omega * t).cos();
+                self.bx.rate = -amplitude * omega * (omega * t).sin();
+                self.bx.offset = self.bx.wrap_offset(self.strain * self.bx.l[1]);
+            }
+        }
+    }
+
+    /// Instantaneous pressure tr P / D (kinetic + contact), from the last measured sums.
+    pub fn pressure(&self) -> f64 {
+        let mut tr = 0.0;
+        for (i, v) in self.p.v.iter().enumerate() {
+            let mut c = *v;
+            c[0] -= self.bx.streaming(self.p.x[i][1]);
+            tr += self.p.mass[i] * c.norm_squared();
+        }
+        for a in 0..D {
+            tr += self.sums.virial[4 * a];
+        }
+        tr / (D as f64 * self.bx.volume())
+    }
+
+    /// Put every particle set to start on the linear streaming profile u = γ̇(y − L_y/2) e_x
+    /// (plus whatever peculiar velocity it already has).
+    pub fn add_streaming_profile(&mut self) {
+        for i in 0..self.p.len() {
+            let u = self.bx.streaming(self.p.x[i][1]);
+            self.p.v[i][0] += u;
+        }
+    }
+
+    /// One velocity-Verlet step; with `measure`, the contact sums are filled.
+    pub fn advance(&mut self, measure: bool) -> Result<(), StepError> {
+        let dt = self.dt;
+        let half = 0.5 * dt;
+        let p = &mut self.p;
+        p.v.par_iter_mut()
+            .zip(p.x.par_iter_mut())
+            .zip(p.w.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, ((v, x), w))| {
+                *v += p.f[i] * (half * p.inv_mass[i]);
+                *w += p.t[i] * (half * p.inv_inertia[i]);
+                *x += *v * dt;
+            });
+        self.step += 1;
+        let t = self.time();
+        self.set_shear_state(t, dt);
+        if let Some(servo) = self.servo {
+            let p_now = self.pressure();
+            let scale = 1.0 + servo.gain * dt * (p_now - servo.pressure) / servo.pressure;
+            self.bx.l[1] *= scale;
+            for x in self.p.x.iter_mut() {
+                x[1] *= scale;
+            }
+        }
+        let bx = &self.bx;
+        self.p
+            .x
+            .par_iter_mut()
+            .zip(self.p.v.par_iter_mut())
+            .for_each(|(x, v)| bx.wrap(x, v));
+        self.forces.update_list(&self.p, &self.bx)?;
+        let measure = measure || self.servo.is_some();
+        let sums = self.forces.compute(&mut self.p, &self.bx, measure);
+        if measure {
+            self.sums = sums;
+        }
+        let p = &mut self.p;
+        p.v.par_iter_mut()
+            .zip(p.w.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (v, w))| {
+                *v += p.f[i] * (half * p.inv_mass[i]);
+                *w += p.t[i] * (half * p.inv_inertia[i]);
+            });
+        Ok(())
+    }
+}

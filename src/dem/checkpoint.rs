@@ -1,0 +1,139 @@
+//! Checkpoints: the complete state of a run (particles, forces, box and Lees–Edwards offset,
+//! neighbour list with its rebuild reference, tangential history, samples so far), written as
+//! JSON with shortest round-trip floats and read back with correctly rounded parsing
+//! (serde_json `float_roundtrip`), so a restart continues bit-for-bit.
+
+use super::cell::ShearCell;
+use super::measure::{PairHistogram, Sample};
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Serialized state.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// The case that produced the state (as JSON), to refuse a restart with another case.
+    pub case: serde_json::Value,
+    pub dimension: usize,
+    pub step: u64,
+    pub strain: f64,
+    pub l: Vec<f64>,
+    pub offset: f64,
+    pub rate: f64,
+    pub x: Vec<f64>,
+    pub v: Vec<f64>,
+    pub w: Vec<f64>,
+    pub f: Vec<f64>,
+    pub t: Vec<f64>,
+    pub radius: Vec<f64>,
+    pub virial: [f64; 9],
+    pub sums_scalars: [f64; 3],
+    pub contacts: usize,
+    pub list_start: Vec<usize>,
+    pub list_j: Vec<u32>,
+    pub sigma_ref: Vec<f64>,
+    pub tilt_ref: f64,
+    pub ly_ref: f64,
+    pub rmax_ref: f64,
+    pub builds: u64,
+    pub history: Vec<f64>,
+    pub samples: Vec<Sample>,
+    pub gr: PairHistogram,
+}
+
+fn flat<const R: usize>(v: &[SVector<f64, R>]) -> Vec<f64> {
+    v.iter().flat_map(|x| x.iter().cloned()).collect()
+}
+
+fn unflat<const R: usize>(v: &[f64]) -> Vec<SVector<f64, R>> {
+    v.chunks_exact(R).map(SVector::<f64, R>::from_column_slice).collect()
+}
+
+impl Checkpoint {
+    /// Capture a cell and the run's measurement state.
+    pub fn capture<const D: usize>(
+        case: serde_json::Value,
+        cell: &ShearCell<D>,
+        samples: &[Sample],
+        gr: &PairHistogram,
+    ) -> Self {
+        let nl = &cell.forces.nlist;
+        let (sigma_ref, tilt_ref, ly_ref, rmax_ref) = nl.reference();
+        Self {
+            case,
+            dimension: D,
+            step: cell.step,
+            strain: cell.strain,
+            l: cell.bx.l.iter().cloned().collect(),
+            offset: cell.bx.offset,
+            rate: cell.bx.rate,
+            x: flat(&cell.p.x),
+            v: flat(&cell.p.v),
+            w: flat(&cell.p.w),
+            f: flat(&cell.p.f),
+            t: flat(&cell.p.t),
+            radius: cell.p.radius.clone(),
+            virial: cell.sums.virial,
+            sums_scalars: [cell.sums.power, cell.sums.normal_viscous, cell.sums.elastic],
+            contacts: cell.sums.contacts,
+            list_start: nl.start.clone(),
+            list_j: nl.j.clone(),
+            sigma_ref: flat(sigma_ref),
+            tilt_ref,
+            ly_ref,
+            rmax_ref,
+            builds: nl.builds,
+            history: flat(&cell.forces.history()),
+            samples: samples.to_vec(),
+            gr: gr.clone(),
+        }
+    }
+
+    /// Overwrite the dynamic state of `cell` (built from the same case) with this checkpoint.
+    pub fn restore<const D: usize>(&self, cell: &mut ShearCell<D>) {
+        cell.step = self.step;
+        cell.strain = self.strain;
+        cell.bx.l = SVector::<f64, D>::from_column_slice(&self.l);
+        cell.bx.offset = self.offset;
+        cell.bx.rate = self.rate;
+        cell.p.x = unflat(&self.x);
+        cell.p.v = unflat(&self.v);
+        cell.p.w = unflat(&self.w);
+        cell.p.f = unflat(&self.f);
+        cell.p.t = unflat(&self.t);
+        cell.p.radius.clone_from(&self.radius);
+        cell.sums.virial = self.virial;
+        cell.sums.power = self.sums_scalars[0];
+        cell.sums.normal_viscous = self.sums_scalars[1];
+        cell.sums.elastic = self.sums_scalars[2];
+        cell.sums.contacts = self.contacts;
+        cell.forces.nlist.restore(
+            self.list_start.clone(),
+            self.list_j.clone(),
+            unflat(&self.sigma_ref),
+            self.tilt_ref,
+            self.ly_ref,
+            self.rmax_ref,
+            self.builds,
+        );
+        cell.forces.restore_history(&unflat::<D>(&self.history));
+    }
+
+    /// Write atomically (temporary file, then rename).
+    pub fn write(&self, path: &Path) -> anyhow::Result<()> {
+        let tmp = path.with_extension("tmp");
+        let file = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+        serde_json::to_writer(file, self)?;
+        std::fs::rename(&tmp, path)?;
+        Ok(())
+    }
+
+    /// Read a checkpoint file.
+    pub fn read(path: &Path) -> anyhow::Result<Self> {
+        let file = std::io::BufReader::new(std::fs::File::open(path).map_err(|e| {
+            anyhow::anyhow!("{}: cannot read checkpoint: {e}", path.display())
+        })?);
+        serde_json::from_reader(file)
+            .map_err(|e| anyhow::anyhow!("{}: not a granflow DEM checkpoint: {e}", path.display()))
+    }
+}

@@ -1,0 +1,225 @@
+//! The pair-force loop: each listed pair is computed once; rows are split into as many chunks
+//! as rayon has threads, each chunk accumulating into its own force buffers, which are then
+//! summed in chunk order. The result is therefore bit-for-bit reproducible for a given thread
+//! count (and, with one thread, identical to a plain serial loop).
+
+use super::contact::{ContactLaw, PairState};
+use super::lees_edwards::LeesEdwardsBox;
+use super::neighbour::{NeighbourError, NeighbourList};
+use super::particles::Particles;
+use super::spin::Spin;
+use nalgebra::SVector;
+use rayon::prelude::*;
+use std::ops::Range;
+
+/// Sums over contacts from one force evaluation (filled only when measuring).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ContactSums {
+    /// Σ_pairs (x_i − x_j) ⊗ f_ij, row-major 3×3 (the D×D block is used).
+    pub virial: [f64; 9],
+    /// Σ F·v_contact: power the contacts deliver to the particles (negative: dissipation).
+    pub power: f64,
+    /// Σ c v_n²: power taken by the normal dashpots.
+    pub normal_viscous: f64,
+    /// Elastic energy in all springs.
+    pub elastic: f64,
+    /// Number of overlapping pairs.
+    pub contacts: usize,
+}
+
+impl ContactSums {
+    fn add(&mut self, o: &ContactSums) {
+        for k in 0..9 {
+            self.virial[k] += o.virial[k];
+        }
+        self.power += o.power;
+        self.normal_viscous += o.normal_viscous;
+        self.elastic += o.elastic;
+        self.contacts += o.contacts;
+    }
+}
+
+#[derive(Clone, Debug)]
+struct Chunk<const D: usize> {
+    rows: Range<usize>,
+    /// Global index of the chunk's first pair.
+    offset: usize,
+    hist: Vec<SVector<f64, D>>,
+    f: Vec<SVector<f64, D>>,
+    t: Vec<Spin>,
+    sums: ContactSums,
+}
+
+/// Contact law, neighbour list and tangential-spring history of all pairs.
+#[derive(Clone, Debug)]
+pub struct ForceField<const D: usize> {
+    pub law: ContactLaw,
+    pub nlist: NeighbourList<D>,
+    chunks: Vec<Chunk<D>>,
+    scratch: Vec<SVector<f64, D>>,
+    carried: Vec<SVector<f64, D>>,
+}
+
+impl<const D: usize> ForceField<D> {
+    /// A force field for `n` particles with list skin `skin`, one chunk per rayon thread.
+    pub fn new(law: ContactLaw, skin: f64, n: usize) -> Self {
+        let nchunks = rayon::current_num_threads().max(1);
+        let chunks = (0..nchunks)
+            .map(|_| Chunk {
+                rows: 0..0,
+                offset: 0,
+                hist: Vec::new(),
+                f: vec![SVector::zeros(); n],
+                t: vec![Spin::zeros(); n],
+                sums: ContactSums::default(),
+            })
+            .collect();
+        Self {
+            law,
+            nlist: NeighbourList::new(skin),
+            chunks,
+            scratch: Vec::new(),
+            carried: Vec::new(),
+        }
+    }
+
+    /// The tangential history along the current list (global pair order).
+    pub fn history(&self) -> Vec<SVector<f64, D>> {
+        let mut h = Vec::with_capacity(self.nlist.pairs());
+        for c in &self.chunks {
+            h.extend_from_slice(&c.hist);
+        }
+        h
+    }
+
+    /// Rebuild the list if the skin may be used up, carrying the history over.
+    pub fn update_list(
+        &mut self,
+        p: &Particles<D>,
+        bx: &LeesEdwardsBox<D>,
+    ) -> Result<bool, NeighbourError> {
+        if !self.nlist.needs_rebuild(&p.x, bx, p.max_radius()) {
+            return Ok(false);
+        }
+        self.scratch.clear();
+        for c in &self.chunks {
+            self.scratch.extend_from_slice(&c.hist);
+        }
+        self.nlist.build(&p.x, &p.radius, bx)?;
+        let mut carried = std::mem::take(&mut self.carried);
+        self.nlist.carry(&self.scratch, &mut carried, SVector::zeros());
+        self.distribute(&carried);
+        self.carried = carried;
+        Ok(true)
+    }
+
+    /// Install a list and history (checkpoint restart).
+    pub fn restore_history(&mut self, hist: &[SVector<f64, D>]) {
+        self.distribute(hist);
+    }
+
+    /// Split the rows into chunks of about equal pair counts and hand each its history.
+    fn distribute(&mut self, hist: &[SVector<f64, D>]) {
+        let start = &self.nlist.start;
+        let n = start.len() - 1;
+        let npairs = self.nlist.j.len();
+        let nchunks = self.chunks.len();
+        let mut row = 0;
+        for (c, chunk) in self.chunks.iter_mut().enumerate() {
+            let target = npairs * (c + 1) / nchunks;
+            let first = row;
+            while row < n && (start[row + 1] <= target || c + 1 == nchunks) {
+                row += 1;
+            }
+            chunk.rows = first..row;
+            chunk.offset = start[first];
+            chunk.hist.clear();
+            chunk.hist.extend_from_slice(&hist[start[first]..start[row]]);
+        }
+    }
+
+    /// Evaluate forces and torques into `p.f`, `p.t`; with `measure`, also the contact sums.
+    pub fn compute(
+        &mut self,
+        p: &mut Particles<D>,
+        bx: &LeesEdwardsBox<D>,
+        measure: bool,
+    ) -> ContactSums {
+        let law = self.law;
+        let start = &self.nlist.start;
+        let nbr = &self.nlist.j;
+        let (x, v, w, radius, mass) = (&p.x, &p.v, &p.w, &p.radius, &p.mass);
+        self.chunks.par_iter_mut().for_each(|c| {
+            let lo = c.rows.start;
+            c.f[lo..].fill(SVector::zeros());
+            c.t[lo..].fill(Spin::zeros());
+            let mut sums = ContactSums::default();
+            for i in c.rows.clone() {
+                let (xi, vi, wi, ri, mi) = (x[i], v[i], w[i], radius[i], mass[i]);
+                let mut fi = SVector::<f64, D>::zeros();
+                let mut ti = Spin::zeros();
+                for k in start[i]..start[i + 1] {
+                    let j = nbr[k] as usize;
+                    let (del, ny) = bx.min_image(xi - x[j]);
+                    let rsq = del.norm_squared();
+                    let radsum = ri + radius[j];
+                    let s = &mut c.hist[k - c.offset];
+                    if rsq >= radsum * radsum {
+                        *s = SVector::zeros();
+                        continue;
+                    }
+                    let mut vr = vi - v[j];
+                    vr[0] -= bx.image_velocity(ny);
+                    let rj = radius[j];
+                    let mj = mass[j];
+                    let pair = PairState {
+                        del,
+                        rsq,
+                        radsum,
+                        vr,
+                        wsum: wi * ri + w[j] * rj,
+                        m_eff: mi * mj / (mi + mj),
+                    };
+                    let out = law.force(&pair, s);
+                    fi += out.f;
+                    c.f[j] -= out.f;
+                    ti -= out.n_cross_ft * ri;
+                    c.t[j] -= out.n_cross_ft * rj;
+                    if measure {
+                        for a in 0..D {
+                            for b in 0..D {
+                                sums.virial[3 * a + b] += del[a] * out.f[b];
+                            }
+                        }
+                        sums.power += out.power;
+                        sums.normal_viscous += out.normal_viscous;
+                        sums.elastic += out.elastic;
+                        sums.contacts += 1;
+                    }
+                }
+                c.f[i] += fi;
+                c.t[i] += ti;
+            }
+            c.sums = sums;
+        });
+        let chunks = &self.chunks;
+        p.f.par_iter_mut()
+            .zip(p.t.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (f, t))| {
+                let mut fs = SVector::<f64, D>::zeros();
+                let mut ts = Spin::zeros();
+                for c in chunks.iter().filter(|c| c.rows.start <= i) {
+                    fs += c.f[i];
+                    ts += c.t[i];
+                }
+                *f = fs;
+                *t = ts;
+            });
+        let mut total = ContactSums::default();
+        for c in chunks {
+            total.add(&c.sums);
+        }
+        total
+    }
+}

@@ -1,0 +1,314 @@
+//! Cell list + Verlet neighbour list with a skin, aware of the Lees–Edwards offset.
+//!
+//! The half list stores, for each i, the j > i whose minimum-image distance is below
+//! r_i + r_j + skin. Across the y faces the cell search is shifted by the image offset, so the
+//! list is exact for the sheared images. It is rebuilt when a bound on the change of any pair
+//! distance since the last build exceeds the skin. Displacements are measured in the reduced
+//! coordinates of the equivalent sheared cell, σ = (L_x⁻¹(x − ε(y − L_y/2)), y/L_y, z/L_z),
+//! ε = δ/L_y, which are continuous through Lees–Edwards re-imaging and do not count the affine
+//! streaming: with r = H σ (H = [[L_x, ε L_y], [0, L_y]] ⊕ L_z)
+//! |Δr_ij| ≤ (1 + |ε|)(|u_i| + |u_j|) + (|ε L_y/L_y⁰ − ε⁰| + |L_y/L_y⁰ − 1|) r_list,
+//! u the displacement in σ scaled by the box lengths. Radius growth (packing) adds 2 Δr_max.
+
+use super::lees_edwards::LeesEdwardsBox;
+use nalgebra::SVector;
+
+/// Error building the list.
+#[derive(Debug, thiserror::Error)]
+pub enum NeighbourError {
+    #[error(
+        "box edge {axis} = {length:.4} is shorter than twice the neighbour cutoff {cutoff:.4}: use more particles or a smaller skin"
+    )]
+    BoxTooSmall {
+        axis: usize,
+        length: f64,
+        cutoff: f64,
+    },
+}
+
+/// The half Verlet list (CSR) and the state it was built at.
+#[derive(Clone, Debug, Default)]
+pub struct NeighbourList<const D: usize> {
+    /// Skin added to r_i + r_j.
+    pub skin: f64,
+    /// Row starts, length N + 1.
+    pub start: Vec<usize>,
+    /// Neighbour indices j > i, sorted within each row.
+    pub j: Vec<u32>,
+    /// The previous list (kept to carry the tangential history over).
+    old_start: Vec<usize>,
+    old_j: Vec<u32>,
+    sigma_ref: Vec<SVector<f64, D>>,
+    tilt_ref: f64,
+    ly_ref: f64,
+    rmax_ref: f64,
+    cell_start: Vec<usize>,
+    cell_particles: Vec<u32>,
+    particle_cell: Vec<usize>,
+    /// Number of builds so far.
+    pub builds: u64,
+}
+
+/// Reduced sheared-cell coordinates of a position.
+#[inline(always)]
+fn reduced<const D: usize>(x: &SVector<f64, D>, bx: &LeesEdwardsBox<D>) -> SVector<f64, D> {
+    let mut s = *x;
+    s[0] = (x[0] - bx.tilt() * (x[1] - 0.5 * bx.l[1])) / bx.l[0];
+    for k in 1..D {
+        s[k] = x[k] / bx.l[k];
+    }
+    s
+}
+
+impl<const D: usize> NeighbourList<D> {
+    /// An empty list with the given skin; call [`NeighbourList::build`] before use.
+    pub fn new(skin: f64) -> Self {
+        Self {
+            skin,
+            ..Default::default()
+        }
+    }
+
+    /// Number of stored pairs.
+    pub fn pairs(&self) -> usize {
+        self.j.len()
+    }
+
+    /// True when a pair may have come closer than the list guarantees.
+    pub fn needs_rebuild(&self, x: &[SVector<f64, D>], bx: &LeesEdwardsBox<D>, rmax: f64) -> bool {
+        if self.start.len() != x.len() + 1 {
+            return true;
+        }
+        let eps = bx.tilt();
+        let ly = bx.l[1];
+        // An offset wrap (ε jumps by L_x/L_y) breaks the continuity of σ.
+        if (eps - self.tilt_ref).abs() > 0.25 * bx.l[0] / ly {
+            return true;
+        }
+        let mut umax2: f64 = 0.0;
+        for (xi, s0) in x.iter().zip(&self.sigma_ref) {
+            let mut d = reduced(xi, bx) - s0;
+            for k in 0..D {
+                d[k] -= d[k].round();
+                d[k] *= bx.l[k];
+            }
+            umax2 = umax2.max(d.norm_squared());
+        }
+        let r_list = 2.0 * self.rmax_ref + self.skin;
+        let strain_term = ((eps * ly / self.ly_ref - self.tilt_ref).abs()
+            + (ly / self.ly_ref - 1.0).abs())
+            * r_list;
+        let bound = 2.0 * (1.0 + eps.abs()) * umax2.sqrt()
+            + strain_term
+            + 2.0 * (rmax - self.rmax_ref).max(0.0);
+        bound > self.skin
+    }
+
+    /// Build the list for positions `x` (inside the box) and radii.
+    pub fn build(
+        &mut self,
+        x: &[SVector<f64, D>],
+        radius: &[f64],
+        bx: &LeesEdwardsBox<D>,
+    ) -> Result<(), NeighbourError> {
+        let n = x.len();
+        let rmax = radius.iter().cloned().fold(0.0, f64::max);
+        let rc = 2.0 * rmax + self.skin;
+        let mut nc = [1usize; 3];
+        for k in 0..D {
+            if bx.l[k] < 2.0 * rc {
+                return Err(NeighbourError::BoxTooSmall {
+                    axis: k,
+                    length: bx.l[k],
+                    cutoff: rc,
+                });
+            }
+            nc[k] = ((bx.l[k] / rc).floor() as usize).max(1);
+        }
+        let ncell = nc[0] * nc[1] * nc[2];
+        let width: Vec<f64> = (0..D).map(|k| bx.l[k] / nc[k] as f64).collect();
+        let cell_coord = |xi: &SVector<f64, D>, k: usize| -> usize {
+            ((xi[k] / width[k]) as usize).min(nc[k] - 1)
+        };
+        let cell_index = |c: [usize; 3]| (c[2] * nc[1] + c[1]) * nc[0] + c[0];
+
+        // Counting sort of the particles into cells.
+        self.particle_cell.clear();
+        self.cell_start.clear();
+        self.cell_start.resize(ncell + 1, 0);
+        for xi in x {
+            let mut c = [0usize; 3];
+            for (k, ck) in c.iter_mut().enumerate().take(D) {
+                *ck = cell_coord(xi, k);
+            }
+            let id = cell_index(c);
+            self.particle_cell.push(id);
+            self.cell_start[id + 1] += 1;
+        }
+        for c in 0..ncell {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        self.cell_particles.clear();
+        self.cell_particles.resize(n, 0);
+        let mut fill = self.cell_start.clone();
+        for (i, &c) in self.particle_cell.iter().enumerate() {
+            self.cell_particles[fill[c]] = i as u32;
+            fill[c] += 1;
+        }
+
+        std::mem::swap(&mut self.start, &mut self.old_start);
+        std::mem::swap(&mut self.j, &mut self.old_j);
+        self.start.clear();
+        self.j.clear();
+        self.start.push(0);
+        let mut cells: Vec<usize> = Vec::with_capacity(64);
+        for i in 0..n {
+            let xi = x[i];
+            let cy = cell_coord(&xi, 1) as isize;
+            cells.clear();
+            for dy in -1isize..=1 {
+                let mut y = cy + dy;
+                // j's image above (below) sits at x_j + δ (x_j − δ).
+                let mut shift = 0.0;
+                if y < 0 {
+                    y += nc[1] as isize;
+                    shift = -bx.offset;
+                } else if y >= nc[1] as isize {
+                    y -= nc[1] as isize;
+                    shift = bx.offset;
+                }
+                let lo = ((xi[0] - shift - rc) / width[0]).floor() as isize;
+                let hi = ((xi[0] - shift + rc) / width[0]).floor() as isize;
+                let (zlo, zhi) = if D == 3 {
+                    let cz = cell_coord(&xi, 2) as isize;
+                    (cz - 1, cz + 1)
+                } else {
+                    (0, 0)
+                };
+                for cxr in lo..=hi {
+                    let cx = cxr.rem_euclid(nc[0] as isize) as usize;
+                    for czr in zlo..=zhi {
+                        let cz = czr.rem_euclid(nc[2] as isize) as usize;
+                        cells.push(cell_index([cx, y as usize, cz]));
+                    }
+                }
+            }
+            cells.sort_unstable();
+            cells.dedup();
+            let row_start = self.j.len();
+            for &c in &cells {
+                for &jj in &self.cell_particles[self.cell_start[c]..self.cell_start[c + 1]] {
+                    let j = jj as usize;
+                    if j <= i {
+                        continue;
+                    }
+                    let (d, _) = bx.min_image(xi - x[j]);
+                    let cut = radius[i] + radius[j] + self.skin;
+                    if d.norm_squared() < cut * cut {
+                        self.j.push(jj);
+                    }
+                }
+            }
+            self.j[row_start..].sort_unstable();
+            self.start.push(self.j.len());
+        }
+
+        self.sigma_ref.clear();
+        self.sigma_ref.extend(x.iter().map(|xi| reduced(xi, bx)));
+        self.tilt_ref = bx.tilt();
+        self.ly_ref = bx.l[1];
+        self.rmax_ref = rmax;
+        self.builds += 1;
+        Ok(())
+    }
+
+    /// Map per-pair data stored along the previous list onto the current one (pairs that are
+    /// new get `zero`); used for the tangential spring history.
+    pub fn carry<T: Copy>(&self, old: &[T], new: &mut Vec<T>, zero: T) {
+        new.clear();
+        new.resize(self.j.len(), zero);
+        if self.old_start.len() != self.start.len() {
+            return;
+        }
+        for i in 0..self.start.len() - 1 {
+            let (mut a, a_end) = (self.old_start[i], self.old_start[i + 1]);
+            for k in self.start[i]..self.start[i + 1] {
+                let j = self.j[k];
+                while a < a_end && self.old_j[a] < j {
+                    a += 1;
+                }
+                if a < a_end && self.old_j[a] == j {
+                    new[k] = old[a];
+                }
+            }
+        }
+    }
+
+    /// Rebuild-criterion reference state, for checkpoints: (σ_ref, ε_ref, L_y ref, r_max ref).
+    pub fn reference(&self) -> (&[SVector<f64, D>], f64, f64, f64) {
+        (&self.sigma_ref, self.tilt_ref, self.ly_ref, self.rmax_ref)
+    }
+
+    /// Restore a list written by a checkpoint.
+    pub fn restore(
+        &mut self,
+        start: Vec<usize>,
+        j: Vec<u32>,
+        sigma_ref: Vec<SVector<f64, D>>,
+        tilt_ref: f64,
+        ly_ref: f64,
+        rmax_ref: f64,
+        builds: u64,
+    ) {
+        self.start = start;
+        self.j = j;
+        self.old_start.clear();
+        self.old_j.clear();
+        self.sigma_ref = sigma_ref;
+        self.tilt_ref = tilt_ref;
+        self.ly_ref = ly_ref;
+        self.rmax_ref = rmax_ref;
+        self.builds = builds;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::rng::Rng;
+    use nalgebra::Vector3;
+
+    #[test]
+    fn list_matches_brute_force_with_offset() {
+        // Reference: the O(N²) minimum-image search, which the cell search must reproduce
+        // exactly for any Lees–Edwards offset.
+        let mut rng = Rng::new(3);
+        let mut bx = LeesEdwardsBox::new(Vector3::new(6.3, 5.1, 5.7));
+        for &off in &[0.0, 0.37, -2.9, 3.1] {
+            bx.offset = bx.wrap_offset(off);
+            let n = 300;
+            let x: Vec<Vector3<f64>> = (0..n)
+                .map(|_| {
+                    Vector3::new(
+                        rng.uniform() * bx.l[0],
+                        rng.uniform() * bx.l[1],
+                        rng.uniform() * bx.l[2],
+                    )
+                })
+                .collect();
+            let r = vec![0.5; n];
+            let mut nl = NeighbourList::new(0.3);
+            nl.build(&x, &r, &bx).unwrap();
+            let mut brute = 0;
+            for i in 0..n {
+                for j in i + 1..n {
+                    if bx.min_image(x[i] - x[j]).0.norm() < 1.3 {
+                        brute += 1;
+                        assert!(nl.j[nl.start[i]..nl.start[i + 1]].contains(&(j as u32)));
+                    }
+                }
+            }
+            assert_eq!(brute, nl.pairs());
+        }
+    }
+}

@@ -1,0 +1,263 @@
+//! The run driver: pack, shear, sample, write time series, VTK frames, checkpoints and the
+//! summary.
+
+use super::case::{DemCase, ShearSpec};
+use super::cell::{Protocol, Servo, ShearCell};
+use super::checkpoint::Checkpoint;
+use super::forces::ForceField;
+use super::lees_edwards::LeesEdwardsBox;
+use super::measure::{contact_counts, Measurer, Sample};
+use super::output::{summarize, timeseries_header, write_sample, RunInfo};
+use super::packing::{bidisperse_radii, pack, PackingParams};
+use super::particles::Particles;
+use super::rng::Rng;
+use crate::io::pvd::write_pvd;
+use crate::io::vtk_particles::{write_vtu, ParticleFrame};
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use nalgebra::SVector;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Where to write and whether to continue from a checkpoint.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    pub restart: Option<PathBuf>,
+    /// Stop after this many steps in total (for tests and benchmarks); the summary is still
+    /// written.
+    pub max_steps: Option<u64>,
+}
+
+fn protocol(case: &DemCase) -> Protocol {
+    match case.shear {
+        ShearSpec::Steady { rate } => Protocol::Steady { rate },
+        ShearSpec::Oscillatory { amplitude, omega } => Protocol::Oscillatory { amplitude, omega },
+    }
+}
+
+fn servo(case: &DemCase) -> Option<Servo> {
+    case.servo.map(|s| Servo {
+        pressure: s.pressure,
+        gain: s.gain,
+    })
+}
+
+fn skin(case: &DemCase) -> f64 {
+    case.run.skin * case.mean_diameter()
+}
+
+/// Pack the case and set the initial state: affine strain γ(0) and the streaming profile
+/// γ̇(0) (y − L_y/2) e_x plus Gaussian peculiar velocities (zero total momentum).
+pub fn initial_cell<const D: usize>(case: &DemCase) -> anyhow::Result<ShearCell<D>> {
+    let mut rng = Rng::new(case.seed);
+    let pp = &case.particles;
+    let radius = bidisperse_radii(pp.n, pp.diameter, pp.size_ratio, pp.fraction_large, &mut rng);
+    let law = case.contact_law();
+    let params = PackingParams {
+        radius,
+        phi: pp.phi,
+        density: pp.density,
+        growth_steps: case.packing.growth_steps,
+        relax_steps: case.packing.relax_steps,
+        seed: case.seed.wrapping_add(1),
+        skin: skin(case),
+    };
+    let (mut p, bx) = pack::<D>(&params, &law).context("packing")?;
+    let (strain0, rate0) = match case.shear {
+        ShearSpec::Steady { rate } => (0.0, rate),
+        ShearSpec::Oscillatory { amplitude, .. } => (amplitude, 0.0),
+    };
+    let sd = (case.run.initial_theta).sqrt() * case.rate_scale() * case.mean_diameter();
+    let mut mom = SVector::<f64, D>::zeros();
+    let mtot: f64 = p.mass.iter().sum();
+    for i in 0..p.len() {
+        for k in 0..D {
+            p.v[i][k] = sd * rng.normal();
+        }
+        mom += p.v[i] * p.mass[i];
+    }
+    let mut bx_t = bx.clone();
+    bx_t.rate = rate0;
+    bx_t.offset = bx.wrap_offset(strain0 * bx.l[1]);
+    for i in 0..p.len() {
+        p.v[i] -= mom / mtot;
+        p.x[i][0] += strain0 * (p.x[i][1] - 0.5 * bx.l[1]);
+        p.v[i][0] += bx_t.streaming(p.x[i][1]);
+        let (mut x, mut v) = (p.x[i], p.v[i]);
+        bx_t.wrap(&mut x, &mut v);
+        p.x[i] = x;
+        p.v[i] = v;
+    }
+    let forces = ForceField::new(law, skin(case), p.len());
+    Ok(ShearCell::new(p, bx, forces, protocol(case), servo(case), case.run.dt)?)
+}
+
+/// A cell in the state stored in `ck` (no packing, no force evaluation).
+pub fn restored_cell<const D: usize>(case: &DemCase, ck: &Checkpoint) -> ShearCell<D> {
+    let x: Vec<SVector<f64, D>> = ck
+        .x
+        .chunks_exact(D)
+        .map(SVector::<f64, D>::from_column_slice)
+        .collect();
+    let p = Particles::new(x, ck.radius.clone(), case.particles.density);
+    let bx = LeesEdwardsBox::new(SVector::<f64, D>::from_column_slice(&ck.l));
+    let forces = ForceField::new(case.contact_law(), skin(case), p.len());
+    let mut cell = ShearCell::assemble(p, bx, forces, protocol(case), servo(case), case.run.dt);
+    ck.restore(&mut cell);
+    cell
+}
+
+/// The case with the keys that may differ on restart (run length, outputs) removed.
+fn restart_identity(case: &DemCase) -> serde_json::Value {
+    let mut v = serde_json::to_value(case).unwrap_or_default();
+    if let Some(o) = v.as_object_mut() {
+        o.remove("output");
+        if let Some(r) = o.get_mut("run").and_then(|r| r.as_object_mut()) {
+            r.remove("duration");
+        }
+    }
+    v
+}
+
+/// Run a validated case; returns the summary (also written to `out/summary.json`).
+pub fn run_case(case: &DemCase, opts: &RunOptions) -> anyhow::Result<serde_json::Value> {
+    match case.dimension {
+        2 => run_dim::<2>(case, opts),
+        _ => run_dim::<3>(case, opts),
+    }
+}
+
+fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<serde_json::Value> {
+    let out = &opts.out;
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
+    let t_pack = Instant::now();
+    let identity = restart_identity(case);
+    let mut measurer = Measurer::new(case.run.skin);
+    let mut samples: Vec<Sample> = Vec::new();
+    let mut cell = match &opts.restart {
+        Some(path) => {
+            let ck = Checkpoint::read(path)?;
+            if ck.dimension != D || ck.case != identity {
+                anyhow::bail!(
+                    "{}: checkpoint was written by a different case (only run.duration and output may change)",
+                    path.display()
+                );
+            }
+            samples.clone_from(&ck.samples);
+            measurer.gr = ck.gr.clone();
+            restored_cell::<D>(case, &ck)
+        }
+        None => initial_cell::<D>(case)?,
+    };
+    let packing_wall = t_pack.elapsed().as_secs_f64();
+
+    let ts_path = out.join("timeseries.csv");
+    let mut ts = std::io::BufWriter::new(
+        std::fs::File::create(&ts_path).with_context(|| format!("{}", ts_path.display()))?,
+    );
+    writeln!(ts, "{}", timeseries_header(D))?;
+    for s in &samples {
+        write_sample(&mut ts, D, s)?;
+    }
+    let total = (case.run.duration / case.run.dt).round() as u64;
+    let end = opts.max_steps.map_or(total, |m| m.min(total));
+    let transient_step = (case.run.transient / case.run.dt).round() as u64;
+    let bar = if std::io::stderr().is_terminal() {
+        ProgressBar::new(end)
+    } else {
+        ProgressBar::with_draw_target(Some(end), ProgressDrawTarget::hidden())
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {msg}  eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(cell.step);
+    let mut vtk_entries: Vec<(f64, String)> = Vec::new();
+    let ck_path = out.join("checkpoint.json");
+    let start_step = cell.step;
+    let t_run = Instant::now();
+    let mut failure: Option<anyhow::Error> = None;
+    while cell.step < end {
+        let next = cell.step + 1;
+        let measure = next % case.run.sample_every == 0;
+        if let Err(e) = cell.advance(measure) {
+            failure = Some(anyhow::anyhow!("step {next}: {e}"));
+            break;
+        }
+        if measure {
+            let s = measurer.sample(&cell, next > transient_step);
+            write_sample(&mut ts, D, &s)?;
+            if !(s.p.is_finite() && s.theta.is_finite()) {
+                failure = Some(anyhow::anyhow!(
+                    "diverged at step {next} (t = {}): pressure or temperature is not finite; reduce run.dt",
+                    s.t
+                ));
+                break;
+            }
+            samples.push(s);
+            bar.set_message(format!("strain {:.2}  p {:.4e}", s.strain, s.p));
+        }
+        if case.output.vtk_every > 0 && next % case.output.vtk_every == 0 {
+            let dir = out.join("vtk");
+            std::fs::create_dir_all(&dir)?;
+            let name = format!("particles_{next:09}.vtu");
+            let counts = contact_counts(&cell);
+            write_vtu(
+                &dir.join(&name),
+                &ParticleFrame {
+                    x: &cell.p.x,
+                    v: &cell.p.v,
+                    w: &cell.p.w,
+                    f: &cell.p.f,
+                    radius: &cell.p.radius,
+                    contacts: &counts,
+                },
+            )?;
+            vtk_entries.push((cell.time(), format!("vtk/{name}")));
+            write_pvd(&out.join("particles.pvd"), &vtk_entries)?;
+        }
+        if case.output.checkpoint_every > 0 && next % case.output.checkpoint_every == 0 {
+            Checkpoint::capture(identity.clone(), &cell, &samples, &measurer.gr).write(&ck_path)?;
+        }
+        if next % 100 == 0 {
+            bar.set_position(next);
+        }
+    }
+    bar.finish_and_clear();
+    ts.flush()?;
+    let wall = t_run.elapsed().as_secs_f64();
+    Checkpoint::capture(identity, &cell, &samples, &measurer.gr).write(&ck_path)?;
+    if let Some(e) = failure {
+        return Err(e.context(format!("run stopped; outputs so far are in {}", out.display())));
+    }
+    let steps = cell.step - start_step;
+    let info = RunInfo {
+        wall_time_s: wall,
+        packing_wall_time_s: packing_wall,
+        steps: cell.step,
+        particle_steps_per_second: (steps as f64 * cell.p.len() as f64) / wall,
+        neighbour_builds: cell.forces.nlist.builds,
+        threads: rayon::current_num_threads(),
+        collision_time: case.collision_time(),
+    };
+    let summary = summarize(case, &samples, &measurer.gr, &info);
+    write_json(&out.join("summary.json"), &summary)?;
+    write_gr(&out.join("g_r.csv"), &measurer, D, case.mean_diameter())?;
+    Ok(summary)
+}
+
+fn write_json(path: &Path, v: &serde_json::Value) -> anyhow::Result<()> {
+    std::fs::write(path, serde_json::to_string_pretty(v)?)
+        .with_context(|| format!("{}: cannot write", path.display()))
+}
+
+fn write_gr(path: &Path, m: &Measurer, d: usize, dm: f64) -> anyhow::Result<()> {
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(w, "r_over_sigma,g")?;
+    for (h, g) in m.gr.g(d, dm) {
+        writeln!(w, "{h},{g}")?;
+    }
+    Ok(())
+}

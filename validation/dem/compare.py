@@ -1,0 +1,179 @@
+#!/usr/bin/env python3
+"""granflow DEM vs LAMMPS (and, at the dilute point, vs Garzo-Dufty): issue 3, item 4.
+
+Inputs (all relative to this directory):
+  lammps/results_{reference,dilute}.json   LAMMPS runs, parsed by lammps/parse_lammps.py
+  granflow_{reference,dilute}-3d.json      granflow DEM summaries with keys p, p_err,
+                                           shear_stress, shear_stress_err, stress_ratio,
+                                           stress_ratio_err, theta, theta_err
+Garzo-Dufty: `target/release/granflow closure shear --closure closures/garzo-dufty.toml
+  --phi 0.1 --e 0.9 --format json`, run from the repository root.
+
+For each quantity: the difference in units of the combined error sigma = sqrt(err_g^2 + err_l^2)
+and pass if |difference| <= 3 sigma. Against Garzo-Dufty the relative differences of Theta*,
+p* and the stress ratio are reported as measured (nothing tuned); the issue expects the stress
+ratio within a few per cent and allows Theta*, p* of both DEM codes to sit below the
+Navier-Stokes-order theory. Writes the markdown to compare_output.md and prints it.
+Standard library only.
+"""
+import datetime
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+RHO_S = 6.0 / math.pi  # m = 1, d = 1
+GDOT = 1.0
+D = 1.0
+N_SIGMA = 3.0
+QUANTITIES = [  # (label, key)
+    ("p", "p"),
+    ("shear stress -σ_xy", "shear_stress"),
+    ("stress ratio τ/p", "stress_ratio"),
+    ("Θ", "theta"),
+]
+POINTS = [
+    ("reference", "reference (φ = 0.58, μ = 0.5, e = 0.883)", "granflow_reference-3d.json"),
+    ("dilute", "dilute (φ = 0.1, μ = 0, e = 0.9)", "granflow_dilute-3d.json"),
+]
+GD_CMD = ["target/release/granflow", "closure", "shear", "--closure", "closures/garzo-dufty.toml",
+          "--phi", "0.1", "--e", "0.9", "--format", "json"]
+
+
+def load(path):
+    """JSON file or (None, reason)."""
+    if not path.exists():
+        return None, f"missing `{path.relative_to(ROOT)}`"
+    try:
+        return json.loads(path.read_text()), None
+    except json.JSONDecodeError as err:
+        return None, f"`{path.relative_to(ROOT)}` is not valid JSON ({err})"
+
+
+def value(summary, key):
+    """(mean, err) from a summary: keys at the top level or in a `results` object."""
+    for d in (summary, summary.get("results", {})):
+        if key in d and key + "_err" in d:
+            return float(d[key]), float(d[key + "_err"])
+    return None
+
+
+def fmt(v):
+    return "—" if v is None else f"{v[0]:.5g} ± {v[1]:.2g}"
+
+
+def dem_table(lines, point, title, gfile):
+    lam, lam_why = load(HERE / "lammps" / f"results_{point}.json")
+    gra, gra_why = load(HERE / gfile)
+    lines += [f"### {title}", ""]
+    for why in (lam_why, gra_why):
+        if why:
+            lines.append(f"- {why}: those columns are empty.")
+    if lam:
+        w = lam["window"]
+        lines.append(f"- LAMMPS {lam['lammps_version']}: strain window {w['strain_min']:.2f}–{w['strain_max']:.2f}, "
+                     f"{w['n_blocks']} blocks.")
+    if gra:
+        prov = gra.get("provenance", {})
+        if isinstance(prov, dict) and prov.get("version"):
+            lines.append(f"- granflow {prov['version']}.")
+    lines += ["", "| quantity | granflow ± err | LAMMPS ± err | rel. diff | diff / σ | within 3σ |",
+              "|---|---|---|---|---|---|"]
+    verdicts = []
+    for label, key in QUANTITIES:
+        g = value(gra, key) if gra else None
+        l = value(lam, key) if lam else None
+        if g and l:
+            sigma = math.hypot(g[1], l[1])
+            z = (g[0] - l[0]) / sigma if sigma > 0 else math.inf
+            ok = abs(z) <= N_SIGMA
+            verdicts.append(ok)
+            rel = f"{100 * (g[0] - l[0]) / l[0]:+.2f} %"
+            lines.append(f"| {label} | {fmt(g)} | {fmt(l)} | {rel} | {z:+.2f} | {'pass' if ok else 'FAIL'} |")
+        else:
+            lines.append(f"| {label} | {fmt(g)} | {fmt(l)} | — | — | n/a |")
+    lines.append("")
+    return lam, gra, verdicts
+
+
+def garzo_dufty():
+    """Closure prediction at the dilute point, or (None, reason)."""
+    exe = ROOT / GD_CMD[0]
+    if not exe.exists():
+        return None, f"`{GD_CMD[0]}` not built (run `cargo build --release`)"
+    try:
+        run = subprocess.run([str(exe)] + GD_CMD[1:], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.TimeoutExpired) as err:
+        return None, f"`{' '.join(GD_CMD)}` could not run ({err})"
+    if run.returncode != 0:
+        msg = (run.stderr.strip().splitlines() or ["no message"])[-1]
+        return None, f"`{' '.join(GD_CMD)}` failed (exit {run.returncode}): {msg}"
+    try:
+        return json.loads(run.stdout), None
+    except json.JSONDecodeError:
+        return None, f"`{' '.join(GD_CMD)}` did not print JSON"
+
+
+def starred(summary, key):
+    """Theta*, p*, stress ratio (mean, err) from a DEM summary, scaled with rho_s = 6/pi, d = 1, gdot = 1."""
+    if summary is None:
+        return None
+    if key == "theta_star":
+        v = value(summary, "theta")
+        return None if v is None else (v[0] / (GDOT * D) ** 2, v[1] / (GDOT * D) ** 2)
+    if key == "p_star":
+        v = value(summary, "p")
+        s = RHO_S * D**2 * GDOT**2
+        return None if v is None else (v[0] / s, v[1] / s)
+    return value(summary, key)
+
+
+def gd_table(lines, lam, gra):
+    lines += ["### dilute point vs Garzó–Dufty (closure library)", ""]
+    gd, why = garzo_dufty()
+    if gd is None:
+        lines += [f"- {why}: comparison not made.", ""]
+        return
+    lines += [f"- `{' '.join(GD_CMD)}`: g0 = {gd.get('g0')}, I = {gd.get('inertial_number')}.",
+              "- relative difference (DEM − GD)/GD, with the DEM error bar as a relative error.", "",
+              "| quantity | Garzó–Dufty | granflow DEM | granflow vs GD | LAMMPS | LAMMPS vs GD |",
+              "|---|---|---|---|---|---|"]
+    for label, key in [("Θ*", "theta_star"), ("p*", "p_star"), ("stress ratio", "stress_ratio")]:
+        ref = gd.get(key)
+        cells = [label, "—" if ref is None else f"{ref:.5g}"]
+        for summ in (gra, lam):
+            v = starred(summ, key)
+            cells.append(fmt(v))
+            cells.append("—" if (v is None or not ref) else
+                         f"{100 * (v[0] - ref) / ref:+.2f} % ± {100 * v[1] / abs(ref):.2f} %")
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+
+
+def main():
+    lines = ["# granflow DEM vs LAMMPS: shear-cell comparison", "",
+             f"Generated by `validation/dem/compare.py` on {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC. "
+             "σ = √(err_granflow² + err_LAMMPS²); errors are standard errors of block means "
+             f"over each code's steady window; pass = |diff| ≤ {N_SIGMA:g}σ.", ""]
+    all_ok = []
+    dilute = None
+    for point, title, gfile in POINTS:
+        lam, gra, ok = dem_table(lines, point, title, gfile)
+        all_ok += ok
+        if point == "dilute":
+            dilute = (lam, gra)
+    gd_table(lines, *dilute)
+    n_done = len(all_ok)
+    lines.append(f"**Summary:** {sum(all_ok)} of {n_done} DEM comparisons within {N_SIGMA:g}σ"
+                 + ("" if n_done == 2 * len(QUANTITIES) else f" ({2 * len(QUANTITIES) - n_done} not made: inputs missing)")
+                 + ".")
+    text = "\n".join(lines) + "\n"
+    (HERE / "compare_output.md").write_text(text)
+    sys.stdout.write(text)
+
+
+if __name__ == "__main__":
+    main()

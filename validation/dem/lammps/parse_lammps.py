@@ -1,0 +1,157 @@
+#!/usr/bin/env python3
+"""Block-average the LAMMPS shear-cell output into results_<point>.json.
+
+Reads the fix ave/time files written by in.reference / in.dilute (ave_<point>.dat: one row per
+output interval, each the mean of the samples in that interval; contacts_<point>.dat: Z) and the
+log (LAMMPS version, loop times). The steady window [strain_min, strain_max] is split into
+n_blocks contiguous blocks; each quantity's mean is the window mean and its error the standard
+error of the block means, sd(block means)/sqrt(n_blocks) (Flyvbjerg & Petersen, J. Chem. Phys. 91,
+461 (1989)). The same error for other block counts is stored so a reader can see whether blocks
+are long enough to be independent (the error should plateau). The stress ratio is the ratio of
+window means, with the error from the block ratios.
+
+Sign convention: LAMMPS reports the pressure tensor P = sum m c c/V + sum r f/V (positive in
+compression); the shear stress is tau = -P_xy, positive for a positive shear rate.
+
+Standard library only.
+Usage: parse_lammps.py POINT RUN_DIR --strain-min A [--strain-max B] [--n-blocks 10]
+"""
+import argparse
+import json
+import math
+import re
+import statistics
+import sys
+from pathlib import Path
+
+RHO_S = 6.0 / math.pi  # solid density: m = 1, d = 1
+D = 1.0
+GDOT = 1.0
+N_ATOMS = 4000
+
+# point -> parameters that produced the run (mirrors the input scripts; provenance)
+PARAMS = {
+    "reference": {
+        "input": "in.reference", "N": 4000, "d": 1.0, "m": 1.0, "rho_s": RHO_S, "phi": 0.58,
+        "mu": 0.5, "k_n": 2.0e5, "k_t": 2.0e5 * 2.0 / 7.0,
+        "gamma_n_lammps": 50.0, "gamma_t_lammps": 25.0,
+        "damping_convention": "F_damp = m_eff*gamma*v (LAMMPS); force-per-velocity gamma = m_eff*gamma_lammps = 25 (normal), 12.5 (tangential) for m_eff = 1/2",
+        "e": 0.883132984295725, "t_c": 0.0049711793850625635, "dt": 2.0e-4, "shear_rate": 1.0,
+        "normal_force_clamped_nonnegative": False,
+    },
+    "dilute": {
+        "input": "in.dilute", "N": 4000, "d": 1.0, "m": 1.0, "rho_s": RHO_S, "phi": 0.1,
+        "mu": 0.0, "k_n": 2.0e5, "k_t": 2.0e5 * 2.0 / 7.0,
+        "gamma_n_lammps": 42.39785712414847, "gamma_t_lammps": 21.198928562074236,
+        "damping_convention": "F_damp = m_eff*gamma*v (LAMMPS); force-per-velocity gamma_n = m_eff*gamma_n_lammps = 21.19892856",
+        "e": 0.9, "t_c": 0.004970086830063696, "dt": 9.940173660127392e-05, "shear_rate": 1.0,
+        "normal_force_clamped_nonnegative": False,
+    },
+}
+
+COLUMNS = ["step", "strain", "theta", "p", "tau", "pxx", "pyy", "pzz", "pxy", "pxz", "pyz"]
+
+
+def read_rows(path):
+    rows = []
+    for line in Path(path).read_text().splitlines():
+        if not line.strip() or line.startswith("#"):
+            continue
+        rows.append([float(v) for v in line.split()])
+    return rows
+
+
+def block_stats(values, n_blocks):
+    """Window mean and the standard error of n_blocks contiguous block means."""
+    n = len(values) // n_blocks
+    if n < 1:
+        raise SystemExit(f"only {len(values)} samples in the window, cannot make {n_blocks} blocks")
+    blocks = [statistics.fmean(values[i * n:(i + 1) * n]) for i in range(n_blocks)]
+    return statistics.fmean(values[: n * n_blocks]), statistics.stdev(blocks) / math.sqrt(n_blocks), blocks
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("point", choices=sorted(PARAMS))
+    ap.add_argument("run_dir", type=Path)
+    ap.add_argument("--strain-min", type=float, required=True)
+    ap.add_argument("--strain-max", type=float, default=math.inf)
+    ap.add_argument("--n-blocks", type=int, default=10)
+    ap.add_argument("--out", type=Path, default=None)
+    a = ap.parse_args()
+
+    rows = read_rows(a.run_dir / f"ave_{a.point}.dat")
+    ncol = len(rows[0])
+    names = COLUMNS + (["theta_rot"] if ncol == len(COLUMNS) + 1 else [])
+    data = {k: [r[i] for r in rows if a.strain_min <= r[1] <= a.strain_max] for i, k in enumerate(names)}
+    if not data["step"]:
+        sys.exit("no rows in the requested strain window")
+
+    # Z rows are keyed by step; keep those inside the same step range
+    s0, s1 = min(data["step"]), max(data["step"])
+    zrows = [r for r in read_rows(a.run_dir / f"contacts_{a.point}.dat") if s0 <= r[0] <= s1]
+    data["Z"] = [r[1] for r in zrows]
+
+    res = {}
+    other_blocks = [5, 10, 20, 40]
+    for k in names[2:] + ["Z"]:
+        mean, err, _ = block_stats(data[k], a.n_blocks)
+        res[k] = mean
+        res[k + "_err"] = err
+        res[k + "_err_by_n_blocks"] = {str(nb): block_stats(data[k], nb)[1] for nb in other_blocks if len(data[k]) >= 2 * nb}
+
+    # shear stress: tau = -P_xy; stress ratio from block ratios
+    _, _, tb = block_stats(data["tau"], a.n_blocks)
+    _, _, pb = block_stats(data["p"], a.n_blocks)
+    ratios = [t / p for t, p in zip(tb, pb)]
+    res["shear_stress"] = res.pop("tau")
+    res["shear_stress_err"] = res.pop("tau_err")
+    res["shear_stress_err_by_n_blocks"] = res.pop("tau_err_by_n_blocks")
+    res["stress_ratio"] = res["shear_stress"] / res["p"]
+    res["stress_ratio_err"] = statistics.stdev(ratios) / math.sqrt(a.n_blocks)
+    # normal stress differences (pressure-tensor convention): N1 = Pyy - Pxx... reported as
+    # sigma_xx - sigma_yy = Pyy - Pxx and sigma_yy - sigma_zz = Pzz - Pyy
+    res["N1"] = res["pyy"] - res["pxx"]
+    res["N2"] = res["pzz"] - res["pyy"]
+
+    p = res["p"]
+    res["p_star"] = p / (RHO_S * D**2 * GDOT**2)
+    res["p_star_err"] = res["p_err"] / (RHO_S * D**2 * GDOT**2)
+    res["theta_star"] = res["theta"] / (GDOT * D) ** 2
+    res["theta_star_err"] = res["theta_err"] / (GDOT * D) ** 2
+    res["inertial_number"] = GDOT * D / math.sqrt(p / RHO_S)
+    res["k_star"] = PARAMS[a.point]["k_n"] / (RHO_S * D**3 * GDOT**2)
+
+    log = (a.run_dir / f"log.{a.point}").read_text()
+    version = re.search(r"^LAMMPS \((.*)\)", log, re.M).group(1)
+    loops = [(float(t), int(s), int(n)) for t, s, n in
+             re.findall(r"Loop time of ([\d.eE+-]+) on \d+ procs for (\d+) steps with (\d+) atoms", log)]
+    shear_loop = loops[-1]
+    out = {
+        "point": a.point,
+        "code": "LAMMPS",
+        "lammps_version": version,
+        "lammps_binary": "/usr/bin/lmp (Debian bookworm package lammps 20220106.git7586adbb6a+ds1-2+b2)",
+        "parameters": PARAMS[a.point],
+        "window": {"strain_min": min(data["strain"]), "strain_max": max(data["strain"]),
+                   "n_rows": len(data["step"]), "n_blocks": a.n_blocks,
+                   "row_interval_steps": int(data["step"][1] - data["step"][0])},
+        "error_method": "standard error of contiguous block means over the window; *_err_by_n_blocks gives the same for other block counts",
+        "stress_sign": "tau = -P_xy (LAMMPS pressure tensor), > 0 for positive shear rate",
+        "theta_definition": "sum m|c|^2/(3 N m), c = v - gdot*(y - ylo) e_x (compute temp/deform, extra/dof 0)",
+        "theta_rot_definition": "sum I|omega|^2/(3 N m), I = m d^2/10",
+        "Z_definition": "contacts per particle (compute contact/atom: pairs with r < d), rattlers included",
+        "shear_run_loop_seconds": shear_loop[0], "shear_run_steps": shear_loop[1],
+        "particle_steps_per_second_shear_run_with_averaging": shear_loop[1] * shear_loop[2] / shear_loop[0],
+        "results": res,
+    }
+    dest = a.out or Path(__file__).resolve().parent / f"results_{a.point}.json"
+    dest.write_text(json.dumps(out, indent=2) + "\n")
+    print(f"{a.point}: window strain {out['window']['strain_min']:.2f}-{out['window']['strain_max']:.2f}, {len(data['step'])} rows -> {dest}")
+    for k in ["p", "shear_stress", "stress_ratio", "theta", "theta_rot", "Z"]:
+        if k in res:
+            print(f"  {k:14s} {res[k]:.6g} +- {res[k + '_err']:.3g}")
+
+
+if __name__ == "__main__":
+    main()
