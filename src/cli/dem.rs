@@ -97,7 +97,6 @@ fn bench(a: BenchArgs) -> anyhow::Result<()> {
     sets.push(format!("run.blocks={}", (a.steps / 1000 / 2).max(2)));
     let case = load_case(&a.case, &sets)?;
     let all = rayon::current_num_threads();
-    let mut results = Vec::new();
     for threads in [1, all] {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
         let out = a.out.join(format!("threads-{threads}"));
@@ -111,14 +110,16 @@ fn bench(a: BenchArgs) -> anyhow::Result<()> {
                 },
             )
         })?;
-        let pss = summary["particle_steps_per_second"].as_f64().unwrap_or(f64::NAN);
+        let num = |k: &str| summary[k].as_f64().unwrap_or(f64::NAN);
         println!(
-            "threads = {threads}: {pss:.4e} particle-steps/s ({} particles, {} steps, wall {:.2} s)",
+            "threads = {threads}: {:.4e} particle-steps/s wall, {:.4e} per CPU-second ({} particles, {} steps, wall {:.2} s, cpu {:.2} s)",
+            num("particle_steps_per_second"),
+            num("particle_steps_per_cpu_second"),
             case.particles.n,
             a.steps,
-            summary["wall_time_s"].as_f64().unwrap_or(f64::NAN)
+            num("wall_time_s"),
+            num("cpu_time_s"),
         );
-        results.push((threads, pss));
         if all == 1 {
             break;
         }

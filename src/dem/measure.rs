@@ -38,8 +38,7 @@ pub struct Sample {
     pub elastic: f64,
     /// Coordination number 2 N_c / N.
     pub z: f64,
-    /// Coordination number without rattlers (particles with fewer than D + 1 contacts,
-    /// removed iteratively).
+    /// Coordination number without rattlers (removed iteratively; see [`min_contacts`]).
     pub z_no_rattlers: f64,
     pub rattler_fraction: f64,
 }
@@ -202,8 +201,8 @@ impl Measurer {
             self.gr.norm += (n * n) as f64 / (2.0 * cell.bx.volume());
         }
         let z = 2.0 * self.contacts.len() as f64 / n as f64;
-        // Rattlers: particles with fewer than D + 1 contacts cannot be mechanically stable;
-        // removing them can destabilise others, so iterate to a fixed point.
+        // Removing a rattler can destabilise its neighbours, so iterate to a fixed point.
+        let need = min_contacts(D, cell.forces.law.mu);
         self.active.clear();
         self.active.resize(n, true);
         loop {
@@ -218,7 +217,7 @@ impl Measurer {
             }
             let mut changed = false;
             for i in 0..n {
-                if self.active[i] && (self.count[i] as usize) < D + 1 {
+                if self.active[i] && (self.count[i] as usize) < need {
                     self.active[i] = false;
                     changed = true;
                 }
@@ -235,6 +234,17 @@ impl Measurer {
             0.0
         };
         (z, z_nr, 1.0 - n_active as f64 / n as f64)
+    }
+}
+
+/// Fewest contacts of a mechanically stable particle: D + 1 without friction, 2 with it
+/// (Silbert et al., Phys. Rev. E 65, 031304 (2002) count particles with 0 or 1 contact as
+/// rattlers in frictional packings).
+pub fn min_contacts(dimension: usize, mu: f64) -> usize {
+    if mu > 0.0 {
+        2
+    } else {
+        dimension + 1
     }
 }
 

@@ -56,6 +56,8 @@ pub struct RunInfo {
     pub packing_wall_time_s: f64,
     pub steps: u64,
     pub particle_steps_per_second: f64,
+    pub cpu_time_s: f64,
+    pub particle_steps_per_cpu_second: f64,
     pub neighbour_builds: u64,
     pub threads: usize,
     pub collision_time: f64,
@@ -192,6 +194,11 @@ pub fn summarize(
     m.insert(
         "particle_steps_per_second".into(),
         json!(info.particle_steps_per_second),
+    );
+    m.insert("cpu_time_s".into(), json!(info.cpu_time_s));
+    m.insert(
+        "particle_steps_per_cpu_second".into(),
+        json!(info.particle_steps_per_cpu_second),
     );
     m.insert("neighbour_builds".into(), json!(info.neighbour_builds));
     m.insert("threads".into(), json!(info.threads));

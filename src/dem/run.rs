@@ -178,6 +178,7 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
     let ck_path = out.join("checkpoint.json");
     let start_step = cell.step;
     let t_run = Instant::now();
+    let cpu_start = process_cpu_seconds();
     let mut failure: Option<anyhow::Error> = None;
     while cell.step < end {
         let next = cell.step + 1;
@@ -228,6 +229,7 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
     bar.finish_and_clear();
     ts.flush()?;
     let wall = t_run.elapsed().as_secs_f64();
+    let cpu = process_cpu_seconds() - cpu_start;
     Checkpoint::capture(identity, &cell, &samples, &measurer.gr).write(&ck_path)?;
     if let Some(e) = failure {
         return Err(e.context(format!("run stopped; outputs so far are in {}", out.display())));
@@ -238,6 +240,8 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
         packing_wall_time_s: packing_wall,
         steps: cell.step,
         particle_steps_per_second: (steps as f64 * cell.p.len() as f64) / wall,
+        cpu_time_s: cpu,
+        particle_steps_per_cpu_second: (steps as f64 * cell.p.len() as f64) / cpu,
         neighbour_builds: cell.forces.nlist.builds,
         threads: rayon::current_num_threads(),
         collision_time: case.collision_time(),
@@ -246,6 +250,22 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
     write_json(&out.join("summary.json"), &summary)?;
     write_gr(&out.join("g_r.csv"), &measurer, D, case.mean_diameter())?;
     Ok(summary)
+}
+
+/// CPU time (user + system) of this process so far, from /proc/self/stat (Linux; NaN
+/// elsewhere). On a shared machine wall time overstates the cost, so the benchmark reports both.
+pub fn process_cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else {
+        return f64::NAN;
+    };
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |k: usize| f.get(k).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    // USER_HZ is 100 on every Linux ABI granflow targets.
+    (ticks(11) + ticks(12)) / 100.0
 }
 
 fn write_json(path: &Path, v: &serde_json::Value) -> anyhow::Result<()> {

@@ -7,7 +7,8 @@ Inputs (all relative to this directory):
                                            shear_stress, shear_stress_err, stress_ratio,
                                            stress_ratio_err, theta, theta_err
 Garzo-Dufty: `target/release/granflow closure shear --closure closures/garzo-dufty.toml
-  --phi 0.1 --e 0.9 --format json`, run from the repository root.
+  --phi 0.1 --e 0.9 --format json`, run from the repository root (--granflow and --closure
+  point elsewhere, e.g. at another build).
 
 For each quantity: the difference in units of the combined error sigma = sqrt(err_g^2 + err_l^2)
 and pass if |difference| <= 3 sigma. Against Garzo-Dufty the relative differences of Theta*,
@@ -16,6 +17,7 @@ ratio within a few per cent and allows Theta*, p* of both DEM codes to sit below
 Navier-Stokes-order theory. Writes the markdown to compare_output.md and prints it.
 Standard library only.
 """
+import argparse
 import datetime
 import json
 import math
@@ -39,8 +41,9 @@ POINTS = [
     ("reference", "reference (φ = 0.58, μ = 0.5, e = 0.883)", "granflow_reference-3d.json"),
     ("dilute", "dilute (φ = 0.1, μ = 0, e = 0.9)", "granflow_dilute-3d.json"),
 ]
-GD_CMD = ["target/release/granflow", "closure", "shear", "--closure", "closures/garzo-dufty.toml",
-          "--phi", "0.1", "--e", "0.9", "--format", "json"]
+GD_EXE = "target/release/granflow"
+GD_CLOSURE = "closures/garzo-dufty.toml"
+GD_ARGS = ["--phi", "0.1", "--e", "0.9", "--format", "json"]
 
 
 def load(path):
@@ -99,22 +102,28 @@ def dem_table(lines, point, title, gfile):
     return lam, gra, verdicts
 
 
-def garzo_dufty():
-    """Closure prediction at the dilute point, or (None, reason)."""
-    exe = ROOT / GD_CMD[0]
-    if not exe.exists():
-        return None, f"`{GD_CMD[0]}` not built (run `cargo build --release`)"
+def garzo_dufty(exe, closure):
+    """Closure prediction at the dilute point as (state, command), or (None, reason)."""
+    cmd = [exe, "closure", "shear", "--closure", closure] + GD_ARGS
+    shown = f"`{' '.join(cmd)}`"
+    if not (ROOT / exe).exists():
+        return None, f"`{exe}` not built (run `cargo build --release`)"
     try:
-        run = subprocess.run([str(exe)] + GD_CMD[1:], cwd=ROOT, capture_output=True, text=True, timeout=120)
+        run = subprocess.run([str(ROOT / exe)] + cmd[1:], cwd=ROOT, capture_output=True, text=True, timeout=120)
     except (OSError, subprocess.TimeoutExpired) as err:
-        return None, f"`{' '.join(GD_CMD)}` could not run ({err})"
+        return None, f"{shown} could not run ({err})"
     if run.returncode != 0:
-        msg = (run.stderr.strip().splitlines() or ["no message"])[-1]
-        return None, f"`{' '.join(GD_CMD)}` failed (exit {run.returncode}): {msg}"
+        msg = (run.stderr.strip().splitlines() or ["no message"])[0]
+        return None, f"{shown} failed (exit {run.returncode}): {msg}"
     try:
-        return json.loads(run.stdout), None
+        out = json.loads(run.stdout)
     except json.JSONDecodeError:
-        return None, f"`{' '.join(GD_CMD)}` did not print JSON"
+        return None, f"{shown} did not print JSON"
+    # one state per --phi value: a list of one, or the object itself
+    state = out[0] if isinstance(out, list) and out else out
+    if not isinstance(state, dict):
+        return None, f"{shown} printed JSON without a state object"
+    return (state, shown), None
 
 
 def starred(summary, key):
@@ -124,24 +133,25 @@ def starred(summary, key):
     if key == "theta_star":
         v = value(summary, "theta")
         return None if v is None else (v[0] / (GDOT * D) ** 2, v[1] / (GDOT * D) ** 2)
-    if key == "p_star":
-        v = value(summary, "p")
+    if key in ("p_star", "tau_star"):
+        v = value(summary, "p" if key == "p_star" else "shear_stress")
         s = RHO_S * D**2 * GDOT**2
         return None if v is None else (v[0] / s, v[1] / s)
     return value(summary, key)
 
 
-def gd_table(lines, lam, gra):
+def gd_table(lines, lam, gra, exe, closure):
     lines += ["### dilute point vs Garzó–Dufty (closure library)", ""]
-    gd, why = garzo_dufty()
-    if gd is None:
+    got, why = garzo_dufty(exe, closure)
+    if got is None:
         lines += [f"- {why}: comparison not made.", ""]
         return
-    lines += [f"- `{' '.join(GD_CMD)}`: g0 = {gd.get('g0')}, I = {gd.get('inertial_number')}.",
+    gd, shown = got
+    lines += [f"- {shown}: g0 = {gd.get('g0')}, I = {gd.get('inertial_number')}.",
               "- relative difference (DEM − GD)/GD, with the DEM error bar as a relative error.", "",
               "| quantity | Garzó–Dufty | granflow DEM | granflow vs GD | LAMMPS | LAMMPS vs GD |",
               "|---|---|---|---|---|---|"]
-    for label, key in [("Θ*", "theta_star"), ("p*", "p_star"), ("stress ratio", "stress_ratio")]:
+    for label, key in [("Θ*", "theta_star"), ("p*", "p_star"), ("τ*", "tau_star"), ("stress ratio", "stress_ratio")]:
         ref = gd.get(key)
         cells = [label, "—" if ref is None else f"{ref:.5g}"]
         for summ in (gra, lam):
@@ -154,6 +164,10 @@ def gd_table(lines, lam, gra):
 
 
 def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--granflow", default=GD_EXE, help=f"granflow binary, relative to the repository root (default {GD_EXE})")
+    ap.add_argument("--closure", default=GD_CLOSURE, help=f"Garzó–Dufty closure file (default {GD_CLOSURE})")
+    a = ap.parse_args()
     lines = ["# granflow DEM vs LAMMPS: shear-cell comparison", "",
              f"Generated by `validation/dem/compare.py` on {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC. "
              "σ = √(err_granflow² + err_LAMMPS²); errors are standard errors of block means "
@@ -165,7 +179,7 @@ def main():
         all_ok += ok
         if point == "dilute":
             dilute = (lam, gra)
-    gd_table(lines, *dilute)
+    gd_table(lines, *dilute, a.granflow, a.closure)
     n_done = len(all_ok)
     lines.append(f"**Summary:** {sum(all_ok)} of {n_done} DEM comparisons within {N_SIGMA:g}σ"
                  + ("" if n_done == 2 * len(QUANTITIES) else f" ({2 * len(QUANTITIES) - n_done} not made: inputs missing)")

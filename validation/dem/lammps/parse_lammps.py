@@ -3,12 +3,16 @@
 
 Reads the fix ave/time files written by in.reference / in.dilute (ave_<point>.dat: one row per
 output interval, each the mean of the samples in that interval; contacts_<point>.dat: Z) and the
-log (LAMMPS version, loop times). The steady window [strain_min, strain_max] is split into
-n_blocks contiguous blocks; each quantity's mean is the window mean and its error the standard
-error of the block means, sd(block means)/sqrt(n_blocks) (Flyvbjerg & Petersen, J. Chem. Phys. 91,
-461 (1989)). The same error for other block counts is stored so a reader can see whether blocks
-are long enough to be independent (the error should plateau). The stress ratio is the ratio of
-window means, with the error from the block ratios.
+log (LAMMPS version, loop times). Each quantity's mean is the mean over the steady window
+[strain_min, strain_max]. Two standard errors are computed and the larger is reported as *_err:
+  - block: the window split into n_blocks contiguous blocks, sd(block means)/sqrt(n_blocks)
+    (Flyvbjerg & Petersen, J. Chem. Phys. 91, 461 (1989));
+  - autocorrelation: sqrt(2 tau_int var/n) with the integrated autocorrelation time tau_int
+    summed up to Sokal's self-consistent window k >= 6 tau_int (Sokal, "Monte Carlo methods in
+    statistical mechanics", 1996, sec. 3), capped at n/4 lags.
+The block error for other block counts is stored too: where it still grows with the block length
+the samples are correlated over a large part of the window and the error is a lower bound.
+The stress ratio is the ratio of window means, its error from the block ratios.
 
 Sign convention: LAMMPS reports the pressure tensor P = sum m c c/V + sum r f/V (positive in
 compression); the shear stress is tau = -P_xy, positive for a positive shear rate.
@@ -70,6 +74,23 @@ def block_stats(values, n_blocks):
     return statistics.fmean(values[: n * n_blocks]), statistics.stdev(blocks) / math.sqrt(n_blocks), blocks
 
 
+def autocorr_stats(values):
+    """(standard error, tau_int in samples) from the integrated autocorrelation time."""
+    n = len(values)
+    mean = statistics.fmean(values)
+    var = statistics.pvariance(values, mean)
+    if var == 0.0:
+        return 0.0, 0.5
+    dev = [v - mean for v in values]
+    tau = 0.5
+    for k in range(1, n // 4):
+        tau += sum(dev[i] * dev[i + k] for i in range(n - k)) / ((n - k) * var)
+        if k >= 6 * tau:
+            break
+    tau = max(tau, 0.5)
+    return math.sqrt(2.0 * tau * var / n), tau
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("point", choices=sorted(PARAMS))
@@ -94,19 +115,23 @@ def main():
 
     res = {}
     other_blocks = [5, 10, 20, 40]
+    row_strain = data["strain"][1] - data["strain"][0]
     for k in names[2:] + ["Z"]:
         mean, err, _ = block_stats(data[k], a.n_blocks)
+        err_acf, tau = autocorr_stats(data[k])
         res[k] = mean
-        res[k + "_err"] = err
+        res[k + "_err"] = max(err, err_acf)
+        res[k + "_err_block"] = err
+        res[k + "_err_autocorr"] = err_acf
+        res[k + "_tau_int_strain"] = tau * row_strain  # Z rows have the same interval as the others
         res[k + "_err_by_n_blocks"] = {str(nb): block_stats(data[k], nb)[1] for nb in other_blocks if len(data[k]) >= 2 * nb}
 
     # shear stress: tau = -P_xy; stress ratio from block ratios
     _, _, tb = block_stats(data["tau"], a.n_blocks)
     _, _, pb = block_stats(data["p"], a.n_blocks)
     ratios = [t / p for t, p in zip(tb, pb)]
-    res["shear_stress"] = res.pop("tau")
-    res["shear_stress_err"] = res.pop("tau_err")
-    res["shear_stress_err_by_n_blocks"] = res.pop("tau_err_by_n_blocks")
+    for suffix in ["", "_err", "_err_block", "_err_autocorr", "_tau_int_strain", "_err_by_n_blocks"]:
+        res["shear_stress" + suffix] = res.pop("tau" + suffix)
     res["stress_ratio"] = res["shear_stress"] / res["p"]
     res["stress_ratio_err"] = statistics.stdev(ratios) / math.sqrt(a.n_blocks)
     # normal stress differences (pressure-tensor convention): N1 = Pyy - Pxx... reported as
@@ -136,7 +161,7 @@ def main():
         "window": {"strain_min": min(data["strain"]), "strain_max": max(data["strain"]),
                    "n_rows": len(data["step"]), "n_blocks": a.n_blocks,
                    "row_interval_steps": int(data["step"][1] - data["step"][0])},
-        "error_method": "standard error of contiguous block means over the window; *_err_by_n_blocks gives the same for other block counts",
+        "error_method": "*_err = max(block standard error with n_blocks blocks, integrated-autocorrelation standard error); both kept as *_err_block, *_err_autocorr; *_err_by_n_blocks gives the block error for other block counts; stress_ratio_err from block ratios",
         "stress_sign": "tau = -P_xy (LAMMPS pressure tensor), > 0 for positive shear rate",
         "theta_definition": "sum m|c|^2/(3 N m), c = v - gdot*(y - ylo) e_x (compute temp/deform, extra/dof 0)",
         "theta_rot_definition": "sum I|omega|^2/(3 N m), I = m d^2/10",
@@ -150,7 +175,9 @@ def main():
     print(f"{a.point}: window strain {out['window']['strain_min']:.2f}-{out['window']['strain_max']:.2f}, {len(data['step'])} rows -> {dest}")
     for k in ["p", "shear_stress", "stress_ratio", "theta", "theta_rot", "Z"]:
         if k in res:
-            print(f"  {k:14s} {res[k]:.6g} +- {res[k + '_err']:.3g}")
+            extra = "" if k == "stress_ratio" else (f"  (block {res[k + '_err_block']:.3g}, autocorr {res[k + '_err_autocorr']:.3g},"
+                                                    f" tau_int {res[k + '_tau_int_strain']:.2f} strain)")
+            print(f"  {k:14s} {res[k]:.6g} +- {res[k + '_err']:.3g}{extra}")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,198 @@
+//! Conservation laws of the integrator and the pair forces, and the Lees–Edwards bookkeeping
+//! over a long sheared run.
+
+use granflow::dem::cell::{Protocol, ShearCell};
+use granflow::dem::contact::{linear_collision_time, ContactLaw, HistoryRotation, NormalDamping, NormalLaw};
+use granflow::dem::forces::ForceField;
+use granflow::dem::lees_edwards::LeesEdwardsBox;
+use granflow::dem::measure::Measurer;
+use granflow::dem::packing::{bidisperse_radii, pack, PackingParams};
+use granflow::dem::particles::Particles;
+use granflow::dem::rng::Rng;
+use nalgebra::SVector;
+
+const RHO: f64 = 6.0 / std::f64::consts::PI;
+const K: f64 = 2.0e5;
+
+fn law(mu: f64, gamma_n: f64, dt: f64) -> ContactLaw {
+    ContactLaw {
+        normal: NormalLaw::Linear { k_n: K },
+        damping: NormalDamping::PerMass { gamma_n },
+        k_t: 2.0 / 7.0 * K,
+        gamma_t_ratio: 0.5,
+        mu,
+        rotation: HistoryRotation::Project,
+        dt,
+    }
+}
+
+/// A packing of `n` spheres (bidisperse 1:1.4 in 2D) at φ, with Gaussian velocities of
+/// standard deviation `sd` per component.
+fn gas<const D: usize>(n: usize, phi: f64, sd: f64, l: &ContactLaw) -> (Particles<D>, LeesEdwardsBox<D>) {
+    let mut rng = Rng::new(11);
+    let ratio = if D == 2 { 1.4 } else { 1.0 };
+    let params = PackingParams {
+        radius: bidisperse_radii(n, 1.0, ratio, 0.5, &mut rng),
+        phi,
+        density: RHO,
+        growth_steps: 2000,
+        relax_steps: 200,
+        seed: 5,
+        skin: 0.3,
+    };
+    let (mut p, bx) = pack::<D>(&params, l).unwrap();
+    for v in p.v.iter_mut() {
+        for k in 0..D {
+            v[k] = sd * rng.normal();
+        }
+    }
+    (p, bx)
+}
+
+fn cell<const D: usize>(p: Particles<D>, bx: LeesEdwardsBox<D>, l: ContactLaw, rate: f64) -> ShearCell<D> {
+    let n = p.len();
+    let mut c = ShearCell::new(p, bx, ForceField::new(l, 0.3, n), Protocol::Steady { rate }, None, l.dt).unwrap();
+    c.add_streaming_profile();
+    c
+}
+
+/// Largest |E(t) − E(0)| / E(0) of an elastic frictionless gas over `time`.
+fn energy_error(dt: f64, time: f64) -> f64 {
+    let l0 = law(0.0, 0.0, dt);
+    let (p, bx) = gas::<3>(300, 0.3, 1.0, &l0);
+    let mut c = cell(p, bx, l0, 0.0);
+    let e0 = c.p.kinetic_energy() + c.sums.elastic;
+    let mut worst: f64 = 0.0;
+    let steps = (time / dt).round() as u64;
+    for _ in 0..steps {
+        c.advance(true).unwrap();
+        let e = c.p.kinetic_energy() + c.sums.elastic;
+        worst = worst.max((e - e0).abs() / e0);
+    }
+    worst
+}
+
+#[test]
+fn elastic_frictionless_gas_conserves_energy_to_second_order() {
+    // Velocity Verlet is symplectic and second order: for the piecewise-quadratic linear
+    // spring potential the energy error stays bounded (no drift) with amplitude ∝ dt².
+    // Halving dt must cut the largest error by ≈ 4 (asserted > 3, allowing for the
+    // non-smooth contact onset); the absolute bound 1e-3 at dt = t_c/50 is the observed
+    // level with a 3× margin.
+    let t_c = linear_collision_time(K, 0.5, 0.0);
+    let time = 40.0 * t_c;
+    let e1 = energy_error(t_c / 50.0, time);
+    let e2 = energy_error(t_c / 100.0, time);
+    assert!(e1 < 1e-3, "relative energy error {e1}");
+    assert!(e1 / e2 > 3.0, "error ratio {} (errors {e1}, {e2})", e1 / e2);
+}
+
+#[test]
+fn momentum_is_conserved_to_round_off() {
+    // Newton's third law holds pair by pair (f_j = −f_i exactly, summed in a fixed order), so
+    // Σ m v changes only by round-off: 1e-12 of Σ m |v| over 2000 steps of a frictional,
+    // damped gas in a periodic (unsheared) box, 2D and 3D.
+    fn check<const D: usize>() {
+        let t_c = linear_collision_time(K, 0.5, 50.0);
+        let l = law(0.5, 50.0, t_c / 50.0);
+        let (p, bx) = gas::<D>(300, 0.4, 1.0, &l);
+        let mut c = cell(p, bx, l, 0.0);
+        let p0 = c.p.momentum();
+        let scale: f64 = c.p.v.iter().zip(&c.p.mass).map(|(v, m)| m * v.norm()).sum();
+        for _ in 0..2000 {
+            c.advance(false).unwrap();
+        }
+        let dp = (c.p.momentum() - p0).norm();
+        assert!(dp < 1e-12 * scale, "D = {D}: |ΔP| = {dp}, scale {scale}");
+    }
+    check::<2>();
+    check::<3>();
+}
+
+#[test]
+fn no_particle_is_lost_and_the_list_stays_complete_under_long_shear() {
+    // 30 strain units (15 offset wraps) of a dense frictional 3D system at γ̇ = 1: every
+    // particle stays in the primary box, and at the end every overlapping pair found by brute
+    // force over all minimum images is in the Verlet list (the list is what the forces see).
+    // A softer spring (k = 2e3, k* ≈ 1e3) keeps the step count small.
+    let k = 2.0e3;
+    let t_c = linear_collision_time(k, 0.5, 5.0);
+    let dt = t_c / 20.0;
+    let mut l = law(0.5, 5.0, dt);
+    l.normal = NormalLaw::Linear { k_n: k };
+    l.k_t = 2.0 / 7.0 * k;
+    let (p, bx) = gas::<3>(250, 0.55, 0.1, &l);
+    let n = p.len();
+    let mut c = cell(p, bx, l, 1.0);
+    let steps = (30.0 / dt).round() as u64;
+    for _ in 0..steps {
+        c.advance(false).unwrap();
+    }
+    assert_eq!(c.p.len(), n);
+    assert!((c.strain - steps as f64 * dt).abs() < 1e-9);
+    for x in &c.p.x {
+        for k in 0..3 {
+            assert!(x[k] >= 0.0 && x[k] < c.bx.l[k], "particle outside the box: {x:?}");
+        }
+    }
+    let nl = &c.forces.nlist;
+    for i in 0..n {
+        for j in i + 1..n {
+            let d = c.bx.min_image(c.p.x[i] - c.p.x[j]).0.norm();
+            if d < c.p.radius[i] + c.p.radius[j] {
+                assert!(nl.j[nl.start[i]..nl.start[i + 1]].contains(&(j as u32)), "pair {i} {j} missing");
+            }
+        }
+    }
+}
+
+#[test]
+fn stress_is_symmetric_without_friction_and_isotropic_under_compression() {
+    // μ = 0: every contact force is parallel to its branch vector, so Σ r ⊗ f is symmetric
+    // exactly (up to round-off), and Σ m c ⊗ c is symmetric by construction.
+    let t_c = linear_collision_time(K, 0.5, 50.0);
+    let dt = t_c / 50.0;
+    let l = law(0.0, 50.0, dt);
+    let (p, bx) = gas::<3>(400, 0.55, 0.1, &l);
+    let mut c = cell(p, bx, l, 1.0);
+    let mut m = Measurer::new(0.3);
+    for _ in 0..2000 {
+        c.advance(false).unwrap();
+    }
+    c.advance(true).unwrap();
+    let s = m.sample(&c, false);
+    let t = s.pressure_tensor;
+    for (a, b) in [(0, 1), (0, 2), (1, 2)] {
+        assert!(
+            (t[3 * a + b] - t[3 * b + a]).abs() < 1e-12 * s.p,
+            "P[{a}{b}] = {} vs P[{b}{a}] = {}",
+            t[3 * a + b],
+            t[3 * b + a]
+        );
+    }
+    // Isotropic compression above jamming (frictionless φ_J ≈ 0.64): the packing is grown
+    // isotropically and relaxed, so P is isotropic up to the finite-size fluctuation of a
+    // ~2000-contact network, O(1/√N_c) ≈ 2 %; asserted at 10 % for the diagonal and 5 % of p
+    // for the off-diagonal.
+    let l = law(0.0, 50.0, dt);
+    let (mut p, bx) = gas::<3>(1000, 0.68, 0.0, &l);
+    for v in p.v.iter_mut() {
+        *v = SVector::zeros();
+    }
+    let mut c = cell(p, bx, l, 0.0);
+    for _ in 0..500 {
+        c.advance(false).unwrap();
+    }
+    c.advance(true).unwrap();
+    let s = m.sample(&c, false);
+    let t = s.pressure_tensor;
+    assert!(s.p > 0.0);
+    for a in 0..3 {
+        assert!((t[4 * a] - s.p).abs() < 0.1 * s.p, "P[{a}{a}] = {} vs p = {}", t[4 * a], s.p);
+        for b in 0..3 {
+            if a != b {
+                assert!(t[3 * a + b].abs() < 0.05 * s.p, "P[{a}{b}] = {}", t[3 * a + b]);
+            }
+        }
+    }
+}
