@@ -291,7 +291,7 @@ mod tests {
     fn linear_beta_matches_restitution() {
         // e = exp(−γ t_c/2) with c = β √(m k) must give back e (spec formula is its inverse).
         for &e in &[0.1, 0.5, 0.88, 0.9, 0.999] {
-            let (k, m) = (2e5, 0.5);
+            let (k, m) = (2e5f64, 0.5f64);
             let gamma = restitution_beta(e) * (m * k).sqrt() / m;
             assert!((linear_restitution(k, m, gamma) - e).abs() < 1e-12);
         }

@@ -50,14 +50,18 @@ pub struct PairHistogram {
     pub h_min: f64,
     pub dh: f64,
     pub counts: Vec<u64>,
-    /// Pairs with h < 1 + CONTACT_SHELL (overlapping ones included).
+    /// Pairs with 1 ≤ h < 1 + CONTACT_SHELL (just outside contact).
     pub near_contact: u64,
+    /// Overlapping pairs (h < 1).
+    pub overlapping: u64,
     /// Σ over samples of N² / (2V) (normalisation).
     pub norm: f64,
 }
 
-/// Width of the shell [1, 1 + w) over which the contact value g0 is averaged; overlapping
-/// pairs (h < 1) are counted in it, so g0 is the mean of g(r) over the contact shell.
+/// Width of the shell [1, 1 + w) over which the contact value g0 is averaged. Overlapping
+/// pairs (h < 1) are pairs in collision or in enduring contact; the hard-sphere contact value
+/// that kinetic theory uses is the density just outside, so g0 excludes them (they are
+/// reported separately, as the overlap-inclusive value).
 pub const CONTACT_SHELL: f64 = 0.02;
 
 impl PairHistogram {
@@ -68,6 +72,7 @@ impl PairHistogram {
             dh,
             counts: vec![0; ((h_max - h_min) / dh).ceil() as usize],
             near_contact: 0,
+            overlapping: 0,
             norm: 0.0,
         }
     }
@@ -96,10 +101,16 @@ impl PairHistogram {
             .collect()
     }
 
-    /// Contact value g0: mean g over [1, 1 + CONTACT_SHELL), overlaps included.
+    /// Contact value g0: mean g over [1, 1 + CONTACT_SHELL), overlapping pairs excluded.
     pub fn g0(&self, dimension: usize, d: f64) -> f64 {
         let ideal = self.norm * Self::shell(dimension, d, 1.0, CONTACT_SHELL);
         self.near_contact as f64 / ideal
+    }
+
+    /// As [`PairHistogram::g0`] with the overlapping pairs counted in the shell.
+    pub fn g0_with_overlaps(&self, dimension: usize, d: f64) -> f64 {
+        let ideal = self.norm * Self::shell(dimension, d, 1.0, CONTACT_SHELL);
+        (self.near_contact + self.overlapping) as f64 / ideal
     }
 }
 
@@ -187,7 +198,9 @@ impl Measurer {
                     self.contacts.push((i as u32, jj));
                 }
                 if with_gr {
-                    if h < 1.0 + CONTACT_SHELL {
+                    if h < 1.0 {
+                        self.gr.overlapping += 1;
+                    } else if h < 1.0 + CONTACT_SHELL {
                         self.gr.near_contact += 1;
                     }
                     let k = ((h - self.gr.h_min) * dh_inv).floor();

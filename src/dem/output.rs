@@ -147,6 +147,7 @@ pub fn summarize(
     m.insert("restitution_effective".into(), json!(e));
     m.insert("d_mean".into(), json!(dm));
     m.insert("g0_contact".into(), json!(gr.g0(d, dm)));
+    m.insert("g0_contact_with_overlaps".into(), json!(gr.g0_with_overlaps(d, dm)));
     // Pressure-implied g0 from p = ρ_s φ Θ (1 + 2(1+e) φ g0) (3D), (1 + (1+e) φ g0) (2D)
     // (closures.md §6).
     let coll = if d == 3 { 2.0 } else { 1.0 };
@@ -221,11 +222,16 @@ fn moduli(win: &[&Sample], amplitude: f64, omega: f64) -> (Estimate, Estimate, u
     let Some(first) = win.first() else {
         return (Estimate::default(), Estimate::default(), 0);
     };
-    let mut k = (first.t / period).ceil() as i64;
-    loop {
-        let (t0, t1) = (k as f64 * period, (k + 1) as f64 * period);
-        let cyc: Vec<&&Sample> = win.iter().filter(|s| s.t >= t0 && s.t < t1).collect();
-        if win.last().is_none_or(|l| l.t < t1 - 0.5 * period / cyc.len().max(1) as f64) || cyc.len() < 2 {
+    // Cycle index of a sample; the 1e-9 guards samples that sit on a cycle boundary but
+    // round just below it.
+    let cycle = |t: f64| (t / period + 1e-9).floor() as i64;
+    // A cycle counts when the sample after the last one would fall past its end.
+    let interval = win.last().map_or(0.0, |s| (s.t - first.t) / (win.len().max(2) - 1) as f64);
+    let last = win.last().map_or(0, |s| cycle(s.t + interval));
+    let mut k = cycle(first.t) + i64::from(first.t / period - (cycle(first.t) as f64) > 1e-6);
+    while k < last {
+        let cyc: Vec<&&Sample> = win.iter().filter(|s| cycle(s.t) == k).collect();
+        if cyc.len() < 2 {
             break;
         }
         let dt = period / cyc.len() as f64;
@@ -237,4 +243,33 @@ fn moduli(win: &[&Sample], amplitude: f64, omega: f64) -> (Estimate, Estimate, u
     }
     let n = gp.len();
     (block_average(&gp, n), block_average(&gpp, n), n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn moduli_of_a_linear_viscoelastic_signal() {
+        // Exact: for τ(t) = G′ γ(t) + (G″/ω) γ̇(t) with γ = γ0 cos ωt, the projections of
+        // closures.md §7 return G′ and G″; rectangle-rule error over a whole period of a
+        // trigonometric polynomial vanishes (samples equally spaced), so 1e-12.
+        let (g1, g2, g0, w) = (3.0, 1.25, 0.02, 0.1);
+        let period = 2.0 * std::f64::consts::PI / w;
+        let n = 400;
+        let samples: Vec<Sample> = (0..5 * n)
+            .map(|k| {
+                let t = k as f64 * period / n as f64;
+                Sample {
+                    t,
+                    shear_stress: g1 * g0 * (w * t).cos() - g2 * g0 * (w * t).sin(),
+                    ..Default::default()
+                }
+            })
+            .collect();
+        let refs: Vec<&Sample> = samples.iter().collect();
+        let (gp, gpp, cycles) = moduli(&refs, g0, w);
+        assert_eq!(cycles, 5);
+        assert!((gp.mean - g1).abs() < 1e-12 && (gpp.mean - g2).abs() < 1e-12, "{gp:?} {gpp:?}");
+    }
 }

@@ -1,0 +1,101 @@
+//! Bad case files give one-line errors naming the file, the key and the allowed range.
+
+use granflow::dem::case::load_case;
+use std::path::PathBuf;
+
+const GOOD: &str = r#"
+dimension = 3
+seed = 1
+[particles]
+n = 100
+phi = 0.3
+diameter = 1.0
+density = 1.909859317102744
+[contact]
+normal = "linear"
+k_n = 2.0e5
+mu = 0.5
+gamma_n = 50.0
+gamma_t = 25.0
+[shear]
+mode = "steady"
+rate = 1.0
+[run]
+dt = 2.0e-4
+duration = 1.0
+transient = 0.5
+sample_every = 10
+blocks = 4
+"#;
+
+fn write(dir: &tempfile::TempDir, text: &str) -> PathBuf {
+    let p = dir.path().join("case.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Load the good case with one line replaced (or overridden) and return the error message.
+fn error_of(from: &str, to: &str, sets: &[&str]) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    assert!(GOOD.contains(from), "{from}");
+    let path = write(&dir, &GOOD.replace(from, to));
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let msg = load_case(&path, &sets).expect_err("should fail").to_string();
+    assert!(msg.contains("case.toml"), "no file name in: {msg}");
+    assert!(!msg.contains('\n'), "not one line: {msg}");
+    msg
+}
+
+#[test]
+fn good_case_loads_and_overrides_apply() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(&dir, GOOD);
+    let case = load_case(&path, &["shear.rate=0.5".into(), "particles.n=200".into()]).unwrap();
+    assert_eq!(case.particles.n, 200);
+    assert!(matches!(case.shear, granflow::dem::case::ShearSpec::Steady { rate } if rate == 0.5));
+}
+
+#[test]
+fn out_of_range_values_name_key_and_range() {
+    let m = error_of("k_n = 2.0e5", "k_n = -1.0", &[]);
+    assert!(m.contains("contact.k_n") && m.contains("range"), "{m}");
+    let m = error_of("phi = 0.3", "phi = 0.75", &[]);
+    assert!(m.contains("particles.phi") && m.contains("0.74"), "{m}");
+    // LAMMPS convention γ_n = 50 with k_n = 2e5, m_eff = 1/2: t_c = 4.97e-3, so dt must be
+    // ≤ t_c/20 = 2.5e-4.
+    let m = error_of("dt = 2.0e-4", "dt = 1.0e-3", &[]);
+    assert!(m.contains("run.dt") && m.contains("0.000248"), "{m}");
+    let m = error_of("gamma_n = 50.0\ngamma_t = 25.0", "restitution = 1.2", &[]);
+    assert!(m.contains("contact.restitution") && m.contains("(0, 1]"), "{m}");
+    let m = error_of("gamma_t = 25.0", "gamma_t = 25.0\nrestitution = 0.9", &[]);
+    assert!(m.contains("exactly one"), "{m}");
+    let m = error_of("mu = 0.5", "mu = 0.5", &["contact.mu=-0.1"]);
+    assert!(m.contains("contact.mu"), "{m}");
+}
+
+#[test]
+fn unknown_keys_and_bad_overrides_are_named() {
+    let m = error_of("mu = 0.5", "mu = 0.5\nfriction = 0.3", &[]);
+    assert!(m.contains("friction"), "{m}");
+    let m = error_of("mu = 0.5", "mu = 0.5", &["run.dtt=1e-4"]);
+    assert!(m.contains("dtt"), "{m}");
+    let m = error_of("mu = 0.5", "mu = 0.5", &["run.dt"]);
+    assert!(m.contains("key=value"), "{m}");
+    let m = error_of("mode = \"steady\"", "mode = \"wobbly\"", &[]);
+    assert!(m.contains("wobbly") && m.contains("oscillatory"), "{m}");
+}
+
+#[test]
+fn the_binary_prints_one_line_and_exits_nonzero() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(&dir, &GOOD.replace("k_n = 2.0e5", "k_n = -1.0"));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_granflow"))
+        .args(["dem", "run"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("contact.k_n"), "{err}");
+}
