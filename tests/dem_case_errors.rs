@@ -40,7 +40,9 @@ fn error_of(from: &str, to: &str, sets: &[&str]) -> String {
     assert!(GOOD.contains(from), "{from}");
     let path = write(&dir, &GOOD.replace(from, to));
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    let msg = load_case(&path, &sets).expect_err("should fail").to_string();
+    let msg = load_case(&path, &sets)
+        .expect_err("should fail")
+        .to_string();
     assert!(msg.contains("case.toml"), "no file name in: {msg}");
     assert!(!msg.contains('\n'), "not one line: {msg}");
     msg
@@ -66,7 +68,10 @@ fn out_of_range_values_name_key_and_range() {
     let m = error_of("dt = 2.0e-4", "dt = 1.0e-3", &[]);
     assert!(m.contains("run.dt") && m.contains("0.000248"), "{m}");
     let m = error_of("gamma_n = 50.0\ngamma_t = 25.0", "restitution = 1.2", &[]);
-    assert!(m.contains("contact.restitution") && m.contains("(0, 1]"), "{m}");
+    assert!(
+        m.contains("contact.restitution") && m.contains("(0, 1]"),
+        "{m}"
+    );
     let m = error_of("gamma_t = 25.0", "gamma_t = 25.0\nrestitution = 0.9", &[]);
     assert!(m.contains("exactly one"), "{m}");
     let m = error_of("mu = 0.5", "mu = 0.5", &["contact.mu=-0.1"]);

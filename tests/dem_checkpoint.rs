@@ -61,7 +61,11 @@ fn restart_reproduces_the_uninterrupted_trajectory_bit_for_bit() {
     let full = run(a.path(), None, None);
     let half = run(b.path(), None, Some(600));
     assert_eq!(half.step, 600);
-    std::fs::copy(b.path().join("out/checkpoint.json"), c.path().join("half.json")).unwrap();
+    std::fs::copy(
+        b.path().join("out/checkpoint.json"),
+        c.path().join("half.json"),
+    )
+    .unwrap();
     let resumed = run(c.path(), Some(&c.path().join("half.json")), None);
     assert_eq!(full.step, 1200);
     assert_eq!(resumed.step, full.step);
@@ -70,7 +74,10 @@ fn restart_reproduces_the_uninterrupted_trajectory_bit_for_bit() {
     assert_eq!(resumed.v, full.v);
     assert_eq!(resumed.w, full.w);
     assert_eq!(resumed.history, full.history);
-    assert!(full.history.iter().any(|&s| s != 0.0), "no tangential history to test");
+    assert!(
+        full.history.iter().any(|&s| s != 0.0),
+        "no tangential history to test"
+    );
     assert_eq!(resumed.offset, full.offset);
     assert_eq!(resumed.samples, full.samples);
     let ts = |d: &Path| std::fs::read_to_string(d.join("out/timeseries.csv")).unwrap();

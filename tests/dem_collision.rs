@@ -82,11 +82,23 @@ fn linear_head_on_recovers_restitution_and_contact_time() {
     let t_c = linear_collision_time(k, m_eff, gamma);
     let e = linear_restitution(k, m_eff, gamma);
     let dt = t_c / 500.0;
-    let l = law(NormalLaw::Linear { k_n: k }, NormalDamping::PerMass { gamma_n: gamma }, 0.0, dt);
+    let l = law(
+        NormalLaw::Linear { k_n: k },
+        NormalDamping::PerMass { gamma_n: gamma },
+        0.0,
+        dt,
+    );
     let (cell, steps, _, _) = collide::<3>(l, 1.0, 0.0);
     let v_after = (cell.p.v[1][0] - cell.p.v[0][0]).abs();
-    assert!((v_after - e).abs() < 1e-2 * e, "e = {v_after}, closed form {e}");
-    assert!((steps as f64 * dt - t_c).abs() <= 2.0 * dt, "t_c = {}, closed form {t_c}", steps as f64 * dt);
+    assert!(
+        (v_after - e).abs() < 1e-2 * e,
+        "e = {v_after}, closed form {e}"
+    );
+    assert!(
+        (steps as f64 * dt - t_c).abs() <= 2.0 * dt,
+        "t_c = {}, closed form {t_c}",
+        steps as f64 * dt
+    );
 }
 
 #[test]
@@ -95,7 +107,9 @@ fn restitution_mode_gives_the_requested_e_in_2d_and_3d() {
     // same discretisation bound as above (dt = t_c/500).
     for &e in &[0.5, 0.9] {
         let k = 2.0e5;
-        let damping = NormalDamping::Restitution { beta: restitution_beta(e) };
+        let damping = NormalDamping::Restitution {
+            beta: restitution_beta(e),
+        };
         let t_c = linear_collision_time(k, 0.5, restitution_beta(e) * (k / 0.5).sqrt());
         let l = law(NormalLaw::Linear { k_n: k }, damping, 0.0, t_c / 500.0);
         let (c3, ..) = collide::<3>(l, 1.0, 0.0);
@@ -117,7 +131,12 @@ fn hertz_tsuji_restitution_is_velocity_independent() {
     let alpha = tsuji_alpha(e);
     let dt = 3.2 * (0.5 / (k * 4.0f64.sqrt())).powf(0.4) / 500.0;
     for &v in &[0.5, 4.0] {
-        let l = law(NormalLaw::Hertz { k_n: k }, NormalDamping::Tsuji { alpha }, 0.0, dt);
+        let l = law(
+            NormalLaw::Hertz { k_n: k },
+            NormalDamping::Tsuji { alpha },
+            0.0,
+            dt,
+        );
         let (c, ..) = collide::<3>(l, v, 0.0);
         let eh = (c.p.v[1][0] - c.p.v[0][0]).abs() / v;
         assert!((eh - e).abs() < 1e-2, "v = {v}: e = {eh}, wanted {e}");
@@ -139,7 +158,12 @@ fn oblique_impact_sliding_transfers_mu_times_normal_impulse() {
     // throughout when 7μ v_n < v_t (equal spheres: Δv_slip = 7 J_t/m).
     let (k, mu, vn, vt) = (2.0e5, 0.1, 1.0, 1.0);
     let dt = linear_collision_time(k, 0.5, 0.0) / 500.0;
-    let l = law(NormalLaw::Linear { k_n: k }, NormalDamping::PerMass { gamma_n: 0.0 }, mu, dt);
+    let l = law(
+        NormalLaw::Linear { k_n: k },
+        NormalDamping::PerMass { gamma_n: 0.0 },
+        mu,
+        dt,
+    );
     let (c, _, jn, jt) = collide::<3>(l, vn, vt);
     let m = c.p.mass[0];
     // The discrete force is rescaled onto μ|F_n| at every step, so the ratio is exact up to
@@ -149,7 +173,10 @@ fn oblique_impact_sliding_transfers_mu_times_normal_impulse() {
     // ≈ 0.5 % during the contact, which changes the normal approach speed by that order.
     assert!((jn - 2.0 * 0.5 * vn * m).abs() < 1e-2 * jn, "J_n = {jn}");
     let spin = c.p.w[0][2].abs();
-    assert!((spin - 2.5 * jt / (m * 0.5)).abs() < 1e-9 * spin, "ω = {spin}");
+    assert!(
+        (spin - 2.5 * jt / (m * 0.5)).abs() < 1e-9 * spin,
+        "ω = {spin}"
+    );
 }
 
 #[test]
@@ -162,8 +189,16 @@ fn oblique_impact_sticking_reverses_tangential_velocity() {
     // contact's ends, so 1 % at dt = t_c/1000.
     let (k, mu, vn, vt) = (2.0e5, 10.0, 1.0, 0.1);
     let dt = linear_collision_time(k, 0.5, 0.0) / 1000.0;
-    let l = law(NormalLaw::Linear { k_n: k }, NormalDamping::PerMass { gamma_n: 0.0 }, mu, dt);
+    let l = law(
+        NormalLaw::Linear { k_n: k },
+        NormalDamping::PerMass { gamma_n: 0.0 },
+        mu,
+        dt,
+    );
     let (c, ..) = collide::<3>(l, vn, vt);
     let slip = contact_slip(&c);
-    assert!((slip + vt).abs() < 1e-2 * vt, "slip after = {slip}, before {vt}");
+    assert!(
+        (slip + vt).abs() < 1e-2 * vt,
+        "slip after = {slip}, before {vt}"
+    );
 }

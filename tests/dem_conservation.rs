@@ -2,7 +2,9 @@
 //! over a long sheared run.
 
 use granflow::dem::cell::{Protocol, ShearCell};
-use granflow::dem::contact::{linear_collision_time, ContactLaw, HistoryRotation, NormalDamping, NormalLaw};
+use granflow::dem::contact::{
+    linear_collision_time, ContactLaw, HistoryRotation, NormalDamping, NormalLaw,
+};
 use granflow::dem::forces::ForceField;
 use granflow::dem::lees_edwards::LeesEdwardsBox;
 use granflow::dem::measure::Measurer;
@@ -28,7 +30,12 @@ fn law(mu: f64, gamma_n: f64, dt: f64) -> ContactLaw {
 
 /// A packing of `n` spheres (bidisperse 1:1.4 in 2D) at φ, with Gaussian velocities of
 /// standard deviation `sd` per component.
-fn gas<const D: usize>(n: usize, phi: f64, sd: f64, l: &ContactLaw) -> (Particles<D>, LeesEdwardsBox<D>) {
+fn gas<const D: usize>(
+    n: usize,
+    phi: f64,
+    sd: f64,
+    l: &ContactLaw,
+) -> (Particles<D>, LeesEdwardsBox<D>) {
     let mut rng = Rng::new(11);
     let ratio = if D == 2 { 1.4 } else { 1.0 };
     let params = PackingParams {
@@ -49,9 +56,22 @@ fn gas<const D: usize>(n: usize, phi: f64, sd: f64, l: &ContactLaw) -> (Particle
     (p, bx)
 }
 
-fn cell<const D: usize>(p: Particles<D>, bx: LeesEdwardsBox<D>, l: ContactLaw, rate: f64) -> ShearCell<D> {
+fn cell<const D: usize>(
+    p: Particles<D>,
+    bx: LeesEdwardsBox<D>,
+    l: ContactLaw,
+    rate: f64,
+) -> ShearCell<D> {
     let n = p.len();
-    let mut c = ShearCell::new(p, bx, ForceField::new(l, 0.3, n), Protocol::Steady { rate }, None, l.dt).unwrap();
+    let mut c = ShearCell::new(
+        p,
+        bx,
+        ForceField::new(l, 0.3, n),
+        Protocol::Steady { rate },
+        None,
+        l.dt,
+    )
+    .unwrap();
     c.add_streaming_profile();
     c
 }
@@ -132,7 +152,10 @@ fn no_particle_is_lost_and_the_list_stays_complete_under_long_shear() {
     assert!((c.strain - steps as f64 * dt).abs() < 1e-9);
     for x in &c.p.x {
         for k in 0..3 {
-            assert!(x[k] >= 0.0 && x[k] < c.bx.l[k], "particle outside the box: {x:?}");
+            assert!(
+                x[k] >= 0.0 && x[k] < c.bx.l[k],
+                "particle outside the box: {x:?}"
+            );
         }
     }
     let nl = &c.forces.nlist;
@@ -140,7 +163,10 @@ fn no_particle_is_lost_and_the_list_stays_complete_under_long_shear() {
         for j in i + 1..n {
             let d = c.bx.min_image(c.p.x[i] - c.p.x[j]).0.norm();
             if d < c.p.radius[i] + c.p.radius[j] {
-                assert!(nl.j[nl.start[i]..nl.start[i + 1]].contains(&(j as u32)), "pair {i} {j} missing");
+                assert!(
+                    nl.j[nl.start[i]..nl.start[i + 1]].contains(&(j as u32)),
+                    "pair {i} {j} missing"
+                );
             }
         }
     }
@@ -188,10 +214,19 @@ fn stress_is_symmetric_without_friction_and_isotropic_under_compression() {
     let t = s.pressure_tensor;
     assert!(s.p > 0.0);
     for a in 0..3 {
-        assert!((t[4 * a] - s.p).abs() < 0.1 * s.p, "P[{a}{a}] = {} vs p = {}", t[4 * a], s.p);
+        assert!(
+            (t[4 * a] - s.p).abs() < 0.1 * s.p,
+            "P[{a}{a}] = {} vs p = {}",
+            t[4 * a],
+            s.p
+        );
         for b in 0..3 {
             if a != b {
-                assert!(t[3 * a + b].abs() < 0.05 * s.p, "P[{a}{b}] = {}", t[3 * a + b]);
+                assert!(
+                    t[3 * a + b].abs() < 0.05 * s.p,
+                    "P[{a}{b}] = {}",
+                    t[3 * a + b]
+                );
             }
         }
     }

@@ -80,7 +80,10 @@ fn print_headline(s: &serde_json::Value) {
         g("theta_err"),
         g("z")
     );
-    println!("particle-steps per second: {:.4e}", g("particle_steps_per_second"));
+    println!(
+        "particle-steps per second: {:.4e}",
+        g("particle_steps_per_second")
+    );
 }
 
 fn bench(a: BenchArgs) -> anyhow::Result<()> {
@@ -98,7 +101,9 @@ fn bench(a: BenchArgs) -> anyhow::Result<()> {
     let case = load_case(&a.case, &sets)?;
     let all = rayon::current_num_threads();
     for threads in [1, all] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()?;
         let out = a.out.join(format!("threads-{threads}"));
         let summary = pool.install(|| {
             run_case(

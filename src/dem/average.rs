@@ -67,7 +67,9 @@ mod tests {
         // Exact: for blocks of equal size the SEM of block means of iid data with variance
         // σ² is σ/√n_total in expectation; here a deterministic alternating sequence
         // ±1 in blocks of 2 has every block mean 0, so the error is exactly 0.
-        let x: Vec<f64> = (0..100).map(|k| if k % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        let x: Vec<f64> = (0..100)
+            .map(|k| if k % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
         let e = block_average(&x, 10);
         assert_eq!(e.mean, 0.0);
         assert_eq!(e.err, 0.0);

@@ -188,7 +188,11 @@ pub struct OutputSpec {
 
 /// Apply `key=value` overrides (dotted keys, TOML values; a value that is not valid TOML is
 /// taken as a string) to a parsed case table.
-pub fn apply_overrides(path: &Path, table: &mut toml::Table, sets: &[String]) -> Result<(), InputError> {
+pub fn apply_overrides(
+    path: &Path,
+    table: &mut toml::Table,
+    sets: &[String],
+) -> Result<(), InputError> {
     for kv in sets {
         let Some((key, value)) = kv.split_once('=') else {
             return Err(InputError::Parse {
@@ -198,7 +202,9 @@ pub fn apply_overrides(path: &Path, table: &mut toml::Table, sets: &[String]) ->
         };
         let key = key.trim();
         let parsed: toml::Value = match format!("v = {}", value.trim()).parse::<toml::Table>() {
-            Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(value.to_owned())),
+            Ok(mut t) => t
+                .remove("v")
+                .unwrap_or(toml::Value::String(value.to_owned())),
             Err(_) => toml::Value::String(value.trim().to_owned()),
         };
         let parts: Vec<&str> = key.split('.').collect();
@@ -243,7 +249,12 @@ pub fn load_case(path: &Path, sets: &[String]) -> Result<DemCase, InputError> {
     Ok(case)
 }
 
-fn range_err(path: &Path, key: &str, value: impl ToString, allowed: impl Into<String>) -> InputError {
+fn range_err(
+    path: &Path,
+    key: &str,
+    value: impl ToString,
+    allowed: impl Into<String>,
+) -> InputError {
     InputError::Range {
         path: path.to_owned(),
         key: key.to_owned(),
@@ -282,7 +293,11 @@ impl DemCase {
         let (damping, gamma_t_ratio) = match (c.gamma_n, c.restitution, c.normal) {
             (Some(g), _, _) => (
                 NormalDamping::PerMass { gamma_n: g },
-                if g > 0.0 { c.gamma_t.unwrap_or(0.0) / g } else { 0.0 },
+                if g > 0.0 {
+                    c.gamma_t.unwrap_or(0.0) / g
+                } else {
+                    0.0
+                },
             ),
             (None, Some(e), NormalModel::Linear) => (
                 NormalDamping::Restitution {
@@ -338,23 +353,61 @@ impl DemCase {
     pub fn validate(&self, path: &Path) -> Result<(), InputError> {
         let inf = f64::INFINITY;
         if self.dimension != 2 && self.dimension != 3 {
-            return Err(range_err(path, "dimension", self.dimension, "allowed values are 2 and 3"));
+            return Err(range_err(
+                path,
+                "dimension",
+                self.dimension,
+                "allowed values are 2 and 3",
+            ));
         }
         let p = &self.particles;
         if p.n < 2 {
-            return Err(range_err(path, "particles.n", p.n, "allowed range is [2, ∞)"));
+            return Err(range_err(
+                path,
+                "particles.n",
+                p.n,
+                "allowed range is [2, ∞)",
+            ));
         }
-        let phi_max = if self.dimension == 3 { PHI_MAX_3D } else { PHI_MAX_2D };
+        let phi_max = if self.dimension == 3 {
+            PHI_MAX_3D
+        } else {
+            PHI_MAX_2D
+        };
         check_range(path, "particles.phi", p.phi, 0.0, true, phi_max, true)?;
         check_range(path, "particles.diameter", p.diameter, 0.0, true, inf, true)?;
-        check_range(path, "particles.size_ratio", p.size_ratio, 1.0, false, 10.0, false)?;
-        check_range(path, "particles.fraction_large", p.fraction_large, 0.0, false, 1.0, false)?;
+        check_range(
+            path,
+            "particles.size_ratio",
+            p.size_ratio,
+            1.0,
+            false,
+            10.0,
+            false,
+        )?;
+        check_range(
+            path,
+            "particles.fraction_large",
+            p.fraction_large,
+            0.0,
+            false,
+            1.0,
+            false,
+        )?;
         check_range(path, "particles.density", p.density, 0.0, true, inf, true)?;
         let c = &self.contact;
         check_range(path, "contact.k_n", c.k_n, 0.0, true, inf, true)?;
         check_range(path, "contact.mu", c.mu, 0.0, false, inf, true)?;
         let kt_lo_open = c.mu > 0.0;
-        check_range(path, "contact.k_t_ratio", c.k_t_ratio, 0.0, kt_lo_open, inf, true)?;
+        check_range(
+            path,
+            "contact.k_t_ratio",
+            c.k_t_ratio,
+            0.0,
+            kt_lo_open,
+            inf,
+            true,
+        )?;
         match (c.gamma_n, c.restitution) {
             (Some(_), Some(_)) | (None, None) => {
                 return Err(range_err(
@@ -385,7 +438,12 @@ impl DemCase {
                 let gt = c.gamma_t.unwrap_or(0.0);
                 check_range(path, "contact.gamma_t", gt, 0.0, false, inf, true)?;
                 if g == 0.0 && gt > 0.0 {
-                    return Err(range_err(path, "contact.gamma_t", gt, "must be 0 when gamma_n = 0"));
+                    return Err(range_err(
+                        path,
+                        "contact.gamma_t",
+                        gt,
+                        "must be 0 when gamma_n = 0",
+                    ));
                 }
             }
             (None, Some(e)) => {
@@ -398,11 +456,21 @@ impl DemCase {
                         "with restitution give gamma_t_ratio instead",
                     ));
                 }
-                check_range(path, "contact.gamma_t_ratio", c.gamma_t_ratio.unwrap_or(0.0), 0.0, false, inf, true)?;
+                check_range(
+                    path,
+                    "contact.gamma_t_ratio",
+                    c.gamma_t_ratio.unwrap_or(0.0),
+                    0.0,
+                    false,
+                    inf,
+                    true,
+                )?;
             }
         }
         match self.shear {
-            ShearSpec::Steady { rate } => check_range(path, "shear.rate", rate, 0.0, true, inf, true)?,
+            ShearSpec::Steady { rate } => {
+                check_range(path, "shear.rate", rate, 0.0, true, inf, true)?
+            }
             ShearSpec::Oscillatory { amplitude, omega } => {
                 check_range(path, "shear.amplitude", amplitude, 0.0, true, inf, true)?;
                 check_range(path, "shear.omega", omega, 0.0, true, inf, true)?;
@@ -424,13 +492,42 @@ impl DemCase {
         }
         let r = &self.run;
         let t_c = self.collision_time();
-        check_range(path, "run.dt", r.dt, 0.0, true, t_c / MIN_STEPS_PER_COLLISION, false)?;
+        check_range(
+            path,
+            "run.dt",
+            r.dt,
+            0.0,
+            true,
+            t_c / MIN_STEPS_PER_COLLISION,
+            false,
+        )?;
         check_range(path, "run.duration", r.duration, 0.0, true, inf, true)?;
-        check_range(path, "run.transient", r.transient, 0.0, false, r.duration, true)?;
+        check_range(
+            path,
+            "run.transient",
+            r.transient,
+            0.0,
+            false,
+            r.duration,
+            true,
+        )?;
         check_range(path, "run.skin", r.skin, 0.0, true, 2.0, false)?;
-        check_range(path, "run.initial_theta", r.initial_theta, 0.0, false, inf, true)?;
+        check_range(
+            path,
+            "run.initial_theta",
+            r.initial_theta,
+            0.0,
+            false,
+            inf,
+            true,
+        )?;
         if r.sample_every == 0 {
-            return Err(range_err(path, "run.sample_every", 0, "allowed range is [1, ∞)"));
+            return Err(range_err(
+                path,
+                "run.sample_every",
+                0,
+                "allowed range is [1, ∞)",
+            ));
         }
         let samples = ((r.duration - r.transient) / (r.sample_every as f64 * r.dt)).floor();
         if r.blocks < 2 || samples < 2.0 * r.blocks as f64 {

@@ -63,7 +63,7 @@ impl<const D: usize> ShearCell<D> {
         let mut cell = Self::assemble(p, bx, forces, protocol, servo, dt);
         cell.set_shear_state(0.0, 0.0);
         cell.forces.update_list(&cell.p, &cell.bx)?;
-        cell.sums = cell.forces.compute(&mut cell.p, &cell.bx, true);
+        cell.sums = cell.forces.compute(&mut cell.p, &cell.bx, true, None);
         Ok(cell)
     }
 
@@ -106,7 +106,9 @@ impl<const D: usize> ShearCell<D> {
         match self.protocol {
             Protocol::Steady { rate } => {
                 self.bx.rate = rate;
-                self.bx.offset = self.bx.wrap_offset(self.bx.offset + rate * self.bx.l[1] * dt);
+                self.bx.offset = self
+                    .bx
+                    .wrap_offset(self.bx.offset + rate * self.bx.l[1] * dt);
                 self.strain += rate * dt;
             }
             Protocol::Oscillatory { amplitude, omega } => {
@@ -144,47 +146,45 @@ impl<const D: usize> ShearCell<D> {
     pub fn advance(&mut self, measure: bool) -> Result<(), StepError> {
         let dt = self.dt;
         let half = 0.5 * dt;
+        // Servo: dilate y by the pressure error at the start of the step.
+        let dilation = self.servo.map(|servo| {
+            1.0 + servo.gain * dt * (self.pressure() - servo.pressure) / servo.pressure
+        });
+        self.step += 1;
+        let t = self.time();
+        self.set_shear_state(t, dt);
+        if let Some(s) = dilation {
+            self.bx.l[1] *= s;
+        }
+        // Kick, drift and Lees–Edwards re-imaging in one pass over the particles.
+        let bx = &self.bx;
         let p = &mut self.p;
         p.v.par_iter_mut()
             .zip(p.x.par_iter_mut())
             .zip(p.w.par_iter_mut())
             .enumerate()
+            .with_min_len(PARTICLES_PER_TASK)
             .for_each(|(i, ((v, x), w))| {
                 *v += p.f[i] * (half * p.inv_mass[i]);
                 *w += p.t[i] * (half * p.inv_inertia[i]);
                 *x += *v * dt;
+                if let Some(s) = dilation {
+                    x[1] *= s;
+                }
+                bx.wrap(x, v);
             });
-        self.step += 1;
-        let t = self.time();
-        self.set_shear_state(t, dt);
-        if let Some(servo) = self.servo {
-            let p_now = self.pressure();
-            let scale = 1.0 + servo.gain * dt * (p_now - servo.pressure) / servo.pressure;
-            self.bx.l[1] *= scale;
-            for x in self.p.x.iter_mut() {
-                x[1] *= scale;
-            }
-        }
-        let bx = &self.bx;
-        self.p
-            .x
-            .par_iter_mut()
-            .zip(self.p.v.par_iter_mut())
-            .for_each(|(x, v)| bx.wrap(x, v));
         self.forces.update_list(&self.p, &self.bx)?;
         let measure = measure || self.servo.is_some();
-        let sums = self.forces.compute(&mut self.p, &self.bx, measure);
+        let sums = self
+            .forces
+            .compute(&mut self.p, &self.bx, measure, Some(half));
         if measure {
             self.sums = sums;
         }
-        let p = &mut self.p;
-        p.v.par_iter_mut()
-            .zip(p.w.par_iter_mut())
-            .enumerate()
-            .for_each(|(i, (v, w))| {
-                *v += p.f[i] * (half * p.inv_mass[i]);
-                *w += p.t[i] * (half * p.inv_inertia[i]);
-            });
         Ok(())
     }
 }
+
+/// Smallest number of particles per rayon task in the O(N) loops: below this the task
+/// overhead exceeds the work.
+pub const PARTICLES_PER_TASK: usize = 1024;

@@ -5,6 +5,7 @@
 
 use super::cell::ShearCell;
 use super::measure::{PairHistogram, Sample};
+use super::neighbour::ListState;
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -46,7 +47,9 @@ fn flat<const R: usize>(v: &[SVector<f64, R>]) -> Vec<f64> {
 }
 
 fn unflat<const R: usize>(v: &[f64]) -> Vec<SVector<f64, R>> {
-    v.chunks_exact(R).map(SVector::<f64, R>::from_column_slice).collect()
+    v.chunks_exact(R)
+        .map(SVector::<f64, R>::from_column_slice)
+        .collect()
 }
 
 impl Checkpoint {
@@ -57,8 +60,7 @@ impl Checkpoint {
         samples: &[Sample],
         gr: &PairHistogram,
     ) -> Self {
-        let nl = &cell.forces.nlist;
-        let (sigma_ref, tilt_ref, ly_ref, rmax_ref) = nl.reference();
+        let nl = cell.forces.nlist.state();
         Self {
             case,
             dimension: D,
@@ -76,12 +78,12 @@ impl Checkpoint {
             virial: cell.sums.virial,
             sums_scalars: [cell.sums.power, cell.sums.normal_viscous, cell.sums.elastic],
             contacts: cell.sums.contacts,
-            list_start: nl.start.clone(),
-            list_j: nl.j.clone(),
-            sigma_ref: flat(sigma_ref),
-            tilt_ref,
-            ly_ref,
-            rmax_ref,
+            sigma_ref: flat(&nl.sigma_ref),
+            list_start: nl.start,
+            list_j: nl.j,
+            tilt_ref: nl.tilt_ref,
+            ly_ref: nl.ly_ref,
+            rmax_ref: nl.rmax_ref,
             builds: nl.builds,
             history: flat(&cell.forces.history()),
             samples: samples.to_vec(),
@@ -107,15 +109,15 @@ impl Checkpoint {
         cell.sums.normal_viscous = self.sums_scalars[1];
         cell.sums.elastic = self.sums_scalars[2];
         cell.sums.contacts = self.contacts;
-        cell.forces.nlist.restore(
-            self.list_start.clone(),
-            self.list_j.clone(),
-            unflat(&self.sigma_ref),
-            self.tilt_ref,
-            self.ly_ref,
-            self.rmax_ref,
-            self.builds,
-        );
+        cell.forces.nlist.restore(ListState {
+            start: self.list_start.clone(),
+            j: self.list_j.clone(),
+            sigma_ref: unflat(&self.sigma_ref),
+            tilt_ref: self.tilt_ref,
+            ly_ref: self.ly_ref,
+            rmax_ref: self.rmax_ref,
+            builds: self.builds,
+        });
         cell.forces.restore_history(&unflat::<D>(&self.history));
     }
 
@@ -130,9 +132,10 @@ impl Checkpoint {
 
     /// Read a checkpoint file.
     pub fn read(path: &Path) -> anyhow::Result<Self> {
-        let file = std::io::BufReader::new(std::fs::File::open(path).map_err(|e| {
-            anyhow::anyhow!("{}: cannot read checkpoint: {e}", path.display())
-        })?);
+        let file = std::io::BufReader::new(
+            std::fs::File::open(path)
+                .map_err(|e| anyhow::anyhow!("{}: cannot read checkpoint: {e}", path.display()))?,
+        );
         serde_json::from_reader(file)
             .map_err(|e| anyhow::anyhow!("{}: not a granflow DEM checkpoint: {e}", path.display()))
     }

@@ -116,7 +116,11 @@ impl ContactLaw {
     /// Force of an overlapping pair (caller guarantees rsq < radsum²), updating the tangential
     /// spring `s` stored for the pair.
     #[inline(always)]
-    pub fn force<const D: usize>(&self, p: &PairState<D>, s: &mut SVector<f64, D>) -> ContactOut<D> {
+    pub fn force<const D: usize>(
+        &self,
+        p: &PairState<D>,
+        s: &mut SVector<f64, D>,
+    ) -> ContactOut<D> {
         let r = p.rsq.sqrt();
         let rinv = 1.0 / r;
         let n = p.del * rinv;
@@ -272,11 +276,18 @@ mod tests {
         // Closed form (Landau & Lifshitz, Theory of Elasticity §9): for F = k δ^{3/2} with
         // m = k = v₀ = 1 the maximum overlap is (5/4)^{2/5} and the contact time
         // τ = 2 (5/4)^{2/5} (2/5) B(2/5, 1/2) = 2 (5/4)^{2/5} (2/5) Γ(2/5)Γ(1/2)/Γ(9/10); e = 1.
-        let (g04, g05, g09) = (2.218_159_543_757_688, 1.772_453_850_905_516, 1.068_628_702_119_319);
+        let (g04, g05, g09) = (
+            2.218_159_543_757_688,
+            1.772_453_850_905_516,
+            1.068_628_702_119_319,
+        );
         let tau_exact = 2.0 * 1.25f64.powf(0.4) * 0.4 * g04 * g05 / g09;
         let (e, tau) = hertz_tsuji_collision(0.0);
         assert!((e - 1.0).abs() < 1e-6, "e = {e}");
-        assert!((tau - tau_exact).abs() < 1e-5, "tau = {tau}, exact {tau_exact}");
+        assert!(
+            (tau - tau_exact).abs() < 1e-5,
+            "tau = {tau}, exact {tau_exact}"
+        );
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! summed in chunk order. The result is therefore bit-for-bit reproducible for a given thread
 //! count (and, with one thread, identical to a plain serial loop).
 
+use super::cell::PARTICLES_PER_TASK;
 use super::contact::{ContactLaw, PairState};
 use super::lees_edwards::LeesEdwardsBox;
 use super::neighbour::{NeighbourError, NeighbourList};
@@ -107,7 +108,8 @@ impl<const D: usize> ForceField<D> {
         }
         self.nlist.build(&p.x, &p.radius, bx)?;
         let mut carried = std::mem::take(&mut self.carried);
-        self.nlist.carry(&self.scratch, &mut carried, SVector::zeros());
+        self.nlist
+            .carry(&self.scratch, &mut carried, SVector::zeros());
         self.distribute(&carried);
         self.carried = carried;
         Ok(true)
@@ -134,16 +136,21 @@ impl<const D: usize> ForceField<D> {
             chunk.rows = first..row;
             chunk.offset = start[first];
             chunk.hist.clear();
-            chunk.hist.extend_from_slice(&hist[start[first]..start[row]]);
+            chunk
+                .hist
+                .extend_from_slice(&hist[start[first]..start[row]]);
         }
     }
 
     /// Evaluate forces and torques into `p.f`, `p.t`; with `measure`, also the contact sums.
+    /// With `kick = Some(h)` the closing half kick v += h f/m, ω += h T/I of velocity Verlet is
+    /// applied in the same pass.
     pub fn compute(
         &mut self,
         p: &mut Particles<D>,
         bx: &LeesEdwardsBox<D>,
         measure: bool,
+        kick: Option<f64>,
     ) -> ContactSums {
         let law = self.law;
         let start = &self.nlist.start;
@@ -158,12 +165,13 @@ impl<const D: usize> ForceField<D> {
                 let (xi, vi, wi, ri, mi) = (x[i], v[i], w[i], radius[i], mass[i]);
                 let mut fi = SVector::<f64, D>::zeros();
                 let mut ti = Spin::zeros();
-                for k in start[i]..start[i + 1] {
-                    let j = nbr[k] as usize;
+                let row = start[i]..start[i + 1];
+                let hist = &mut c.hist[row.start - c.offset..row.end - c.offset];
+                for (&jj, s) in nbr[row].iter().zip(hist.iter_mut()) {
+                    let j = jj as usize;
                     let (del, ny) = bx.min_image(xi - x[j]);
                     let rsq = del.norm_squared();
                     let radsum = ri + radius[j];
-                    let s = &mut c.hist[k - c.offset];
                     if rsq >= radsum * radsum {
                         *s = SVector::zeros();
                         continue;
@@ -203,10 +211,14 @@ impl<const D: usize> ForceField<D> {
             c.sums = sums;
         });
         let chunks = &self.chunks;
+        let (inv_mass, inv_inertia) = (&p.inv_mass, &p.inv_inertia);
         p.f.par_iter_mut()
             .zip(p.t.par_iter_mut())
+            .zip(p.v.par_iter_mut())
+            .zip(p.w.par_iter_mut())
             .enumerate()
-            .for_each(|(i, (f, t))| {
+            .with_min_len(PARTICLES_PER_TASK)
+            .for_each(|(i, (((f, t), v), w))| {
                 let mut fs = SVector::<f64, D>::zeros();
                 let mut ts = Spin::zeros();
                 for c in chunks.iter().filter(|c| c.rows.start <= i) {
@@ -215,6 +227,10 @@ impl<const D: usize> ForceField<D> {
                 }
                 *f = fs;
                 *t = ts;
+                if let Some(h) = kick {
+                    *v += fs * (h * inv_mass[i]);
+                    *w += ts * (h * inv_inertia[i]);
+                }
             });
         let mut total = ContactSums::default();
         for c in chunks {

@@ -96,7 +96,10 @@ impl PairHistogram {
             .map(|(k, &c)| {
                 let h = self.h_min + k as f64 * self.dh;
                 let ideal = self.norm * Self::shell(dimension, d, h, self.dh);
-                (h + 0.5 * self.dh, if ideal > 0.0 { c as f64 / ideal } else { 0.0 })
+                (
+                    h + 0.5 * self.dh,
+                    if ideal > 0.0 { c as f64 / ideal } else { 0.0 },
+                )
             })
             .collect()
     }
@@ -183,7 +186,11 @@ impl Measurer {
     }
 
     /// Z, Z without rattlers, rattler fraction; optionally accumulate the pair histogram.
-    fn coordination<const D: usize>(&mut self, cell: &ShearCell<D>, with_gr: bool) -> (f64, f64, f64) {
+    fn coordination<const D: usize>(
+        &mut self,
+        cell: &ShearCell<D>,
+        with_gr: bool,
+    ) -> (f64, f64, f64) {
         let p = &cell.p;
         let nl = &cell.forces.nlist;
         let n = p.len();

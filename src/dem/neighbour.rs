@@ -89,7 +89,12 @@ impl<const D: usize> NeighbourList<D> {
         for (xi, s0) in x.iter().zip(&self.sigma_ref) {
             let mut d = reduced(xi, bx) - s0;
             for k in 0..D {
-                d[k] -= d[k].round();
+                // Periodic image of a reduced displacement, |d| < 1 before wrapping.
+                if d[k] > 0.5 {
+                    d[k] -= 1.0;
+                } else if d[k] < -0.5 {
+                    d[k] += 1.0;
+                }
                 d[k] *= bx.l[k];
             }
             umax2 = umax2.max(d.norm_squared());
@@ -115,7 +120,7 @@ impl<const D: usize> NeighbourList<D> {
         let rmax = radius.iter().cloned().fold(0.0, f64::max);
         let rc = 2.0 * rmax + self.skin;
         let mut nc = [1usize; 3];
-        for k in 0..D {
+        for (k, nk) in nc.iter_mut().enumerate().take(D) {
             if bx.l[k] < 2.0 * rc {
                 return Err(NeighbourError::BoxTooSmall {
                     axis: k,
@@ -123,7 +128,7 @@ impl<const D: usize> NeighbourList<D> {
                     cutoff: rc,
                 });
             }
-            nc[k] = ((bx.l[k] / rc).floor() as usize).max(1);
+            *nk = ((bx.l[k] / rc).floor() as usize).max(1);
         }
         let ncell = nc[0] * nc[1] * nc[2];
         let width: Vec<f64> = (0..D).map(|k| bx.l[k] / nc[k] as f64).collect();
@@ -232,44 +237,55 @@ impl<const D: usize> NeighbourList<D> {
         }
         for i in 0..self.start.len() - 1 {
             let (mut a, a_end) = (self.old_start[i], self.old_start[i + 1]);
-            for k in self.start[i]..self.start[i + 1] {
-                let j = self.j[k];
+            let row = self.start[i]..self.start[i + 1];
+            for (&j, slot) in self.j[row.clone()].iter().zip(new[row].iter_mut()) {
                 while a < a_end && self.old_j[a] < j {
                     a += 1;
                 }
                 if a < a_end && self.old_j[a] == j {
-                    new[k] = old[a];
+                    *slot = old[a];
                 }
             }
         }
     }
 
-    /// Rebuild-criterion reference state, for checkpoints: (σ_ref, ε_ref, L_y ref, r_max ref).
-    pub fn reference(&self) -> (&[SVector<f64, D>], f64, f64, f64) {
-        (&self.sigma_ref, self.tilt_ref, self.ly_ref, self.rmax_ref)
+    /// The list and its rebuild reference, for checkpoints.
+    pub fn state(&self) -> ListState<D> {
+        ListState {
+            start: self.start.clone(),
+            j: self.j.clone(),
+            sigma_ref: self.sigma_ref.clone(),
+            tilt_ref: self.tilt_ref,
+            ly_ref: self.ly_ref,
+            rmax_ref: self.rmax_ref,
+            builds: self.builds,
+        }
     }
 
     /// Restore a list written by a checkpoint.
-    pub fn restore(
-        &mut self,
-        start: Vec<usize>,
-        j: Vec<u32>,
-        sigma_ref: Vec<SVector<f64, D>>,
-        tilt_ref: f64,
-        ly_ref: f64,
-        rmax_ref: f64,
-        builds: u64,
-    ) {
-        self.start = start;
-        self.j = j;
+    pub fn restore(&mut self, s: ListState<D>) {
+        self.start = s.start;
+        self.j = s.j;
         self.old_start.clear();
         self.old_j.clear();
-        self.sigma_ref = sigma_ref;
-        self.tilt_ref = tilt_ref;
-        self.ly_ref = ly_ref;
-        self.rmax_ref = rmax_ref;
-        self.builds = builds;
+        self.sigma_ref = s.sigma_ref;
+        self.tilt_ref = s.tilt_ref;
+        self.ly_ref = s.ly_ref;
+        self.rmax_ref = s.rmax_ref;
+        self.builds = s.builds;
     }
+}
+
+/// Everything a restart needs to continue with the same list and the same rebuild times.
+#[derive(Clone, Debug)]
+pub struct ListState<const D: usize> {
+    pub start: Vec<usize>,
+    pub j: Vec<u32>,
+    pub sigma_ref: Vec<SVector<f64, D>>,
+    pub tilt_ref: f64,
+    pub ly_ref: f64,
+    pub rmax_ref: f64,
+    pub builds: u64,
 }
 
 #[cfg(test)]

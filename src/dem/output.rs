@@ -81,13 +81,11 @@ pub fn effective_restitution(case: &DemCase) -> f64 {
 }
 
 /// Block averages over the samples with t ≥ transient, plus the derived dimensionless groups.
-pub fn summarize(
-    case: &DemCase,
-    samples: &[Sample],
-    gr: &PairHistogram,
-    info: &RunInfo,
-) -> Value {
-    let win: Vec<&Sample> = samples.iter().filter(|s| s.t >= case.run.transient).collect();
+pub fn summarize(case: &DemCase, samples: &[Sample], gr: &PairHistogram, info: &RunInfo) -> Value {
+    let win: Vec<&Sample> = samples
+        .iter()
+        .filter(|s| s.t >= case.run.transient)
+        .collect();
     let nb = case.run.blocks;
     let col = |f: &dyn Fn(&Sample) -> f64| -> Vec<f64> { win.iter().map(|s| f(s)).collect() };
     let d = case.dimension;
@@ -98,9 +96,17 @@ pub fn summarize(
     let theta = block_average(&col(&|s| s.theta), nb);
     put(&mut m, "p", p);
     put(&mut m, "shear_stress", tau);
-    put(&mut m, "stress_ratio", block_ratio(&col(&|s| s.shear_stress), &col(&|s| s.p), nb));
+    put(
+        &mut m,
+        "stress_ratio",
+        block_ratio(&col(&|s| s.shear_stress), &col(&|s| s.p), nb),
+    );
     put(&mut m, "theta", theta);
-    put(&mut m, "theta_rot", block_average(&col(&|s| s.theta_rot), nb));
+    put(
+        &mut m,
+        "theta_rot",
+        block_average(&col(&|s| s.theta_rot), nb),
+    );
     // Γ: the sampled power −Σ F·v/V contains dU_el/dt, whose mean over the window is
     // ΔU_el/T (exact telescoping), so it is subtracted once.
     let t_win = match (win.first(), win.last()) {
@@ -125,8 +131,16 @@ pub fn summarize(
     balance.mean = diss.mean / block_average(&input, nb).mean;
     put(&mut m, "dissipation_over_input", balance);
     put(&mut m, "z", block_average(&col(&|s| s.z), nb));
-    put(&mut m, "z_no_rattlers", block_average(&col(&|s| s.z_no_rattlers), nb));
-    put(&mut m, "rattler_fraction", block_average(&col(&|s| s.rattler_fraction), nb));
+    put(
+        &mut m,
+        "z_no_rattlers",
+        block_average(&col(&|s| s.z_no_rattlers), nb),
+    );
+    put(
+        &mut m,
+        "rattler_fraction",
+        block_average(&col(&|s| s.rattler_fraction), nb),
+    );
     let phi = block_average(&col(&|s| s.phi), nb);
     put(&mut m, "phi", phi);
     let axes = ['x', 'y', 'z'];
@@ -147,7 +161,10 @@ pub fn summarize(
     m.insert("restitution_effective".into(), json!(e));
     m.insert("d_mean".into(), json!(dm));
     m.insert("g0_contact".into(), json!(gr.g0(d, dm)));
-    m.insert("g0_contact_with_overlaps".into(), json!(gr.g0_with_overlaps(d, dm)));
+    m.insert(
+        "g0_contact_with_overlaps".into(),
+        json!(gr.g0_with_overlaps(d, dm)),
+    );
     // Pressure-implied g0 from p = ρ_s φ Θ (1 + 2(1+e) φ g0) (3D), (1 + (1+e) φ g0) (2D)
     // (closures.md §6).
     let coll = if d == 3 { 2.0 } else { 1.0 };
@@ -156,7 +173,10 @@ pub fn summarize(
     if matches!(case.shear, ShearSpec::Steady { .. }) {
         let inertial = g * dm / (p.mean / rho).sqrt();
         m.insert("inertial_number".into(), json!(inertial));
-        m.insert("inertial_number_err".into(), json!(0.5 * inertial * p.err / p.mean));
+        m.insert(
+            "inertial_number_err".into(),
+            json!(0.5 * inertial * p.err / p.mean),
+        );
     }
     let pscale = rho * dm.powi(2) * g * g;
     m.insert("p_star".into(), json!(p.mean / pscale));
@@ -191,7 +211,10 @@ pub fn summarize(
     m.insert("dt".into(), json!(case.run.dt));
     m.insert("steps".into(), json!(info.steps));
     m.insert("wall_time_s".into(), json!(info.wall_time_s));
-    m.insert("packing_wall_time_s".into(), json!(info.packing_wall_time_s));
+    m.insert(
+        "packing_wall_time_s".into(),
+        json!(info.packing_wall_time_s),
+    );
     m.insert(
         "particle_steps_per_second".into(),
         json!(info.particle_steps_per_second),
@@ -226,7 +249,9 @@ fn moduli(win: &[&Sample], amplitude: f64, omega: f64) -> (Estimate, Estimate, u
     // round just below it.
     let cycle = |t: f64| (t / period + 1e-9).floor() as i64;
     // A cycle counts when the sample after the last one would fall past its end.
-    let interval = win.last().map_or(0.0, |s| (s.t - first.t) / (win.len().max(2) - 1) as f64);
+    let interval = win
+        .last()
+        .map_or(0.0, |s| (s.t - first.t) / (win.len().max(2) - 1) as f64);
     let last = win.last().map_or(0, |s| cycle(s.t + interval));
     let mut k = cycle(first.t) + i64::from(first.t / period - (cycle(first.t) as f64) > 1e-6);
     while k < last {
@@ -235,8 +260,16 @@ fn moduli(win: &[&Sample], amplitude: f64, omega: f64) -> (Estimate, Estimate, u
             break;
         }
         let dt = period / cyc.len() as f64;
-        let c: f64 = cyc.iter().map(|s| s.shear_stress * (omega * s.t).cos()).sum::<f64>() * dt;
-        let sn: f64 = cyc.iter().map(|s| s.shear_stress * (omega * s.t).sin()).sum::<f64>() * dt;
+        let c: f64 = cyc
+            .iter()
+            .map(|s| s.shear_stress * (omega * s.t).cos())
+            .sum::<f64>()
+            * dt;
+        let sn: f64 = cyc
+            .iter()
+            .map(|s| s.shear_stress * (omega * s.t).sin())
+            .sum::<f64>()
+            * dt;
         gp.push(omega / (std::f64::consts::PI * amplitude) * c);
         gpp.push(-omega / (std::f64::consts::PI * amplitude) * sn);
         k += 1;
@@ -270,6 +303,9 @@ mod tests {
         let refs: Vec<&Sample> = samples.iter().collect();
         let (gp, gpp, cycles) = moduli(&refs, g0, w);
         assert_eq!(cycles, 5);
-        assert!((gp.mean - g1).abs() < 1e-12 && (gpp.mean - g2).abs() < 1e-12, "{gp:?} {gpp:?}");
+        assert!(
+            (gp.mean - g1).abs() < 1e-12 && (gpp.mean - g2).abs() < 1e-12,
+            "{gp:?} {gpp:?}"
+        );
     }
 }

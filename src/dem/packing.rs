@@ -41,10 +41,22 @@ pub struct PackingParams {
 
 /// Radii of a bidisperse (or, for ratio 1, monodisperse) mixture: round(f N) large particles of
 /// diameter `ratio · d`, the rest of diameter d, in random order.
-pub fn bidisperse_radii(n: usize, d: f64, ratio: f64, fraction_large: f64, rng: &mut Rng) -> Vec<f64> {
+pub fn bidisperse_radii(
+    n: usize,
+    d: f64,
+    ratio: f64,
+    fraction_large: f64,
+    rng: &mut Rng,
+) -> Vec<f64> {
     let n_large = (fraction_large * n as f64).round() as usize;
     let mut r: Vec<f64> = (0..n)
-        .map(|i| if i < n_large { 0.5 * d * ratio } else { 0.5 * d })
+        .map(|i| {
+            if i < n_large {
+                0.5 * d * ratio
+            } else {
+                0.5 * d
+            }
+        })
         .collect();
     for i in (1..n).rev() {
         let j = rng.index(i + 1);
@@ -66,7 +78,11 @@ pub fn pack<const D: usize>(
 ) -> Result<(Particles<D>, LeesEdwardsBox<D>), StepError> {
     let n = params.radius.len();
     let mut rng = Rng::new(params.seed);
-    let p0 = Particles::<D>::new(vec![SVector::zeros(); n], params.radius.clone(), params.density);
+    let p0 = Particles::<D>::new(
+        vec![SVector::zeros(); n],
+        params.radius.clone(),
+        params.density,
+    );
     let edge = box_edge(D, p0.solid_volume(), params.phi);
     let bx = LeesEdwardsBox::new(SVector::<f64, D>::repeat(edge));
     let phi0 = params.phi.min(RSA_FRACTION);

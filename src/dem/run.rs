@@ -53,7 +53,13 @@ fn skin(case: &DemCase) -> f64 {
 pub fn initial_cell<const D: usize>(case: &DemCase) -> anyhow::Result<ShearCell<D>> {
     let mut rng = Rng::new(case.seed);
     let pp = &case.particles;
-    let radius = bidisperse_radii(pp.n, pp.diameter, pp.size_ratio, pp.fraction_large, &mut rng);
+    let radius = bidisperse_radii(
+        pp.n,
+        pp.diameter,
+        pp.size_ratio,
+        pp.fraction_large,
+        &mut rng,
+    );
     let law = case.contact_law();
     let params = PackingParams {
         radius,
@@ -91,16 +97,22 @@ pub fn initial_cell<const D: usize>(case: &DemCase) -> anyhow::Result<ShearCell<
         p.v[i] = v;
     }
     let forces = ForceField::new(law, skin(case), p.len());
-    Ok(ShearCell::new(p, bx, forces, protocol(case), servo(case), case.run.dt)?)
+    Ok(ShearCell::new(
+        p,
+        bx,
+        forces,
+        protocol(case),
+        servo(case),
+        case.run.dt,
+    )?)
 }
 
 /// A cell in the state stored in `ck` (no packing, no force evaluation).
 pub fn restored_cell<const D: usize>(case: &DemCase, ck: &Checkpoint) -> ShearCell<D> {
-    let x: Vec<SVector<f64, D>> = ck
-        .x
-        .chunks_exact(D)
-        .map(SVector::<f64, D>::from_column_slice)
-        .collect();
+    let x: Vec<SVector<f64, D>> =
+        ck.x.chunks_exact(D)
+            .map(SVector::<f64, D>::from_column_slice)
+            .collect();
     let p = Particles::new(x, ck.radius.clone(), case.particles.density);
     let bx = LeesEdwardsBox::new(SVector::<f64, D>::from_column_slice(&ck.l));
     let forces = ForceField::new(case.contact_law(), skin(case), p.len());
@@ -232,7 +244,10 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
     let cpu = process_cpu_seconds() - cpu_start;
     Checkpoint::capture(identity, &cell, &samples, &measurer.gr).write(&ck_path)?;
     if let Some(e) = failure {
-        return Err(e.context(format!("run stopped; outputs so far are in {}", out.display())));
+        return Err(e.context(format!(
+            "run stopped; outputs so far are in {}",
+            out.display()
+        )));
     }
     let steps = cell.step - start_step;
     let info = RunInfo {
@@ -263,7 +278,11 @@ pub fn process_cpu_seconds() -> f64 {
         return f64::NAN;
     };
     let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks = |k: usize| f.get(k).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    let ticks = |k: usize| {
+        f.get(k)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    };
     // USER_HZ is 100 on every Linux ABI granflow targets.
     (ticks(11) + ticks(12)) / 100.0
 }

@@ -11,7 +11,10 @@ pub type Spin = Vector3<f64>;
 
 /// Compile-time guard: the shear cell exists for disks and spheres only.
 pub(crate) const fn assert_dimension(d: usize) {
-    assert!(d == 2 || d == 3, "the DEM shear cell supports D = 2 (disks) and D = 3 (spheres)");
+    assert!(
+        d == 2 || d == 3,
+        "the DEM shear cell supports D = 2 (disks) and D = 3 (spheres)"
+    );
 }
 
 /// ω × r for an in-dimension vector r (2D: ω = ω_z e_z).

@@ -30,8 +30,13 @@ pub fn write_vtu<const D: usize>(path: &Path, frame: &ParticleFrame<'_, D>) -> a
     let point_data = vec![
         Attribute::scalars("radius", 1).with_data(frame.radius.to_vec()),
         Attribute::vectors("velocity").with_data(as3(frame.v)),
-        Attribute::vectors("angular_velocity")
-            .with_data(frame.w.iter().flat_map(|w| [w[0], w[1], w[2]]).collect::<Vec<f64>>()),
+        Attribute::vectors("angular_velocity").with_data(
+            frame
+                .w
+                .iter()
+                .flat_map(|w| [w[0], w[1], w[2]])
+                .collect::<Vec<f64>>(),
+        ),
         Attribute::vectors("contact_force").with_data(as3(frame.f)),
         Attribute::scalars("contacts", 1).with_data(frame.contacts.to_vec()),
     ];
