@@ -18,7 +18,8 @@ Sign convention: LAMMPS reports the pressure tensor P = sum m c c/V + sum r f/V 
 compression); the shear stress is tau = -P_xy, positive for a positive shear rate.
 
 Standard library only.
-Usage: parse_lammps.py POINT RUN_DIR --strain-min A [--strain-max B] [--n-blocks 10]
+Usage: parse_lammps.py POINT RUN_DIR [RUN_DIR ...] --strain-min A [--strain-max B] [--n-blocks 10]
+(several RUN_DIRs: independent runs with different seeds, combined by inverse-variance weights)
 """
 import argparse
 import json
@@ -91,93 +92,130 @@ def autocorr_stats(values):
     return math.sqrt(2.0 * tau * var / n), tau
 
 
+def analyse_run(point, run_dir, strain_min, strain_max, n_blocks):
+    """Window means and errors of one LAMMPS run directory."""
+    rows = read_rows(run_dir / f"ave_{point}.dat")
+    ncol = len(rows[0])
+    names = COLUMNS + (["theta_rot"] if ncol == len(COLUMNS) + 1 else [])
+    data = {k: [r[i] for r in rows if strain_min <= r[1] <= strain_max] for i, k in enumerate(names)}
+    if not data["step"]:
+        sys.exit(f"{run_dir}: no rows in the strain window")
+
+    # Z rows are keyed by step and written at the same interval; keep the same step range
+    s0, s1 = min(data["step"]), max(data["step"])
+    data["Z"] = [r[1] for r in read_rows(run_dir / f"contacts_{point}.dat") if s0 <= r[0] <= s1]
+
+    res = {}
+    other_blocks = [5, 10, 20, 40]
+    row_strain = data["strain"][1] - data["strain"][0]
+    for k in names[2:] + ["Z"]:
+        mean, err, _ = block_stats(data[k], n_blocks)
+        err_acf, tau = autocorr_stats(data[k])
+        res[k] = mean
+        res[k + "_err"] = max(err, err_acf)
+        res[k + "_err_block"] = err
+        res[k + "_err_autocorr"] = err_acf
+        res[k + "_tau_int_strain"] = tau * row_strain
+        res[k + "_err_by_n_blocks"] = {str(nb): block_stats(data[k], nb)[1] for nb in other_blocks if len(data[k]) >= 2 * nb}
+
+    # shear stress tau = -P_xy; the stress ratio's error from the block ratios
+    _, _, tb = block_stats(data["tau"], n_blocks)
+    _, _, pb = block_stats(data["p"], n_blocks)
+    ratios = [t / p for t, p in zip(tb, pb)]
+    for suffix in ["", "_err", "_err_block", "_err_autocorr", "_tau_int_strain", "_err_by_n_blocks"]:
+        res["shear_stress" + suffix] = res.pop("tau" + suffix)
+    res["stress_ratio"] = res["shear_stress"] / res["p"]
+    res["stress_ratio_err"] = statistics.stdev(ratios) / math.sqrt(n_blocks)
+
+    log = (run_dir / f"log.{point}").read_text()
+    # the log echoes commands after variable substitution, so the seed actually used is here
+    seed = re.search(r"^displace_atoms\s+all random \S+ \S+ \S+ (\d+)", log, re.M)
+    loops = [(float(t), int(st), int(n)) for t, st, n in
+             re.findall(r"Loop time of ([\d.eE+-]+) on \d+ procs for (\d+) steps with (\d+) atoms", log)]
+    shear_loop = loops[-1]
+    return {
+        "run_dir": run_dir.name,
+        "seed": int(seed.group(1)) if seed else None,
+        "lammps_version": re.search(r"^LAMMPS \((.*)\)", log, re.M).group(1),
+        "window": {"strain_min": min(data["strain"]), "strain_max": max(data["strain"]),
+                   "n_rows": len(data["step"]), "n_blocks": n_blocks,
+                   "row_interval_steps": int(data["step"][1] - data["step"][0])},
+        "shear_run_loop_seconds": shear_loop[0], "shear_run_steps": shear_loop[1],
+        "particle_steps_per_second_shear_run_with_averaging": shear_loop[1] * shear_loop[2] / shear_loop[0],
+        "results": res,
+    }
+
+
+def combine(runs):
+    """Inverse-variance mean of independent runs, and chi^2/dof of the runs about it."""
+    res = {}
+    first = runs[0]["results"]
+    for k in first:
+        if k.endswith("_err") or k + "_err" not in first:
+            continue
+        xs = [r["results"][k] for r in runs]
+        ws = [1.0 / r["results"][k + "_err"] ** 2 for r in runs]
+        mean = sum(w * x for w, x in zip(ws, xs)) / sum(ws)
+        res[k] = mean
+        res[k + "_err"] = 1.0 / math.sqrt(sum(ws))
+        if len(runs) > 1:
+            res[k + "_runs_chi2_per_dof"] = sum(w * (x - mean) ** 2 for w, x in zip(ws, xs)) / (len(runs) - 1)
+    return res
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("point", choices=sorted(PARAMS))
-    ap.add_argument("run_dir", type=Path)
+    ap.add_argument("run_dirs", type=Path, nargs="+", help="one directory per independent run (seed)")
     ap.add_argument("--strain-min", type=float, required=True)
     ap.add_argument("--strain-max", type=float, default=math.inf)
     ap.add_argument("--n-blocks", type=int, default=10)
     ap.add_argument("--out", type=Path, default=None)
     a = ap.parse_args()
 
-    rows = read_rows(a.run_dir / f"ave_{a.point}.dat")
-    ncol = len(rows[0])
-    names = COLUMNS + (["theta_rot"] if ncol == len(COLUMNS) + 1 else [])
-    data = {k: [r[i] for r in rows if a.strain_min <= r[1] <= a.strain_max] for i, k in enumerate(names)}
-    if not data["step"]:
-        sys.exit("no rows in the requested strain window")
-
-    # Z rows are keyed by step; keep those inside the same step range
-    s0, s1 = min(data["step"]), max(data["step"])
-    zrows = [r for r in read_rows(a.run_dir / f"contacts_{a.point}.dat") if s0 <= r[0] <= s1]
-    data["Z"] = [r[1] for r in zrows]
-
-    res = {}
-    other_blocks = [5, 10, 20, 40]
-    row_strain = data["strain"][1] - data["strain"][0]
-    for k in names[2:] + ["Z"]:
-        mean, err, _ = block_stats(data[k], a.n_blocks)
-        err_acf, tau = autocorr_stats(data[k])
-        res[k] = mean
-        res[k + "_err"] = max(err, err_acf)
-        res[k + "_err_block"] = err
-        res[k + "_err_autocorr"] = err_acf
-        res[k + "_tau_int_strain"] = tau * row_strain  # Z rows have the same interval as the others
-        res[k + "_err_by_n_blocks"] = {str(nb): block_stats(data[k], nb)[1] for nb in other_blocks if len(data[k]) >= 2 * nb}
-
-    # shear stress: tau = -P_xy; stress ratio from block ratios
-    _, _, tb = block_stats(data["tau"], a.n_blocks)
-    _, _, pb = block_stats(data["p"], a.n_blocks)
-    ratios = [t / p for t, p in zip(tb, pb)]
-    for suffix in ["", "_err", "_err_block", "_err_autocorr", "_tau_int_strain", "_err_by_n_blocks"]:
-        res["shear_stress" + suffix] = res.pop("tau" + suffix)
-    res["stress_ratio"] = res["shear_stress"] / res["p"]
-    res["stress_ratio_err"] = statistics.stdev(ratios) / math.sqrt(a.n_blocks)
-    # normal stress differences (pressure-tensor convention): N1 = Pyy - Pxx... reported as
-    # sigma_xx - sigma_yy = Pyy - Pxx and sigma_yy - sigma_zz = Pzz - Pyy
+    runs = [analyse_run(a.point, d, a.strain_min, a.strain_max, a.n_blocks) for d in a.run_dirs]
+    res = combine(runs)
+    # normal stress differences in the pressure-tensor convention: sigma_xx - sigma_yy = P_yy - P_xx
+    # and sigma_yy - sigma_zz = P_zz - P_yy
     res["N1"] = res["pyy"] - res["pxx"]
     res["N2"] = res["pzz"] - res["pyy"]
-
-    p = res["p"]
-    res["p_star"] = p / (RHO_S * D**2 * GDOT**2)
-    res["p_star_err"] = res["p_err"] / (RHO_S * D**2 * GDOT**2)
-    res["theta_star"] = res["theta"] / (GDOT * D) ** 2
-    res["theta_star_err"] = res["theta_err"] / (GDOT * D) ** 2
-    res["inertial_number"] = GDOT * D / math.sqrt(p / RHO_S)
+    scale = RHO_S * D**2 * GDOT**2
+    res["p_star"], res["p_star_err"] = res["p"] / scale, res["p_err"] / scale
+    res["tau_star"], res["tau_star_err"] = res["shear_stress"] / scale, res["shear_stress_err"] / scale
+    res["theta_star"], res["theta_star_err"] = res["theta"] / (GDOT * D) ** 2, res["theta_err"] / (GDOT * D) ** 2
+    res["inertial_number"] = GDOT * D / math.sqrt(res["p"] / RHO_S)
     res["k_star"] = PARAMS[a.point]["k_n"] / (RHO_S * D**3 * GDOT**2)
 
-    log = (a.run_dir / f"log.{a.point}").read_text()
-    version = re.search(r"^LAMMPS \((.*)\)", log, re.M).group(1)
-    loops = [(float(t), int(s), int(n)) for t, s, n in
-             re.findall(r"Loop time of ([\d.eE+-]+) on \d+ procs for (\d+) steps with (\d+) atoms", log)]
-    shear_loop = loops[-1]
     out = {
         "point": a.point,
         "code": "LAMMPS",
-        "lammps_version": version,
+        "lammps_version": runs[0]["lammps_version"],
         "lammps_binary": "/usr/bin/lmp (Debian bookworm package lammps 20220106.git7586adbb6a+ds1-2+b2)",
         "parameters": PARAMS[a.point],
-        "window": {"strain_min": min(data["strain"]), "strain_max": max(data["strain"]),
-                   "n_rows": len(data["step"]), "n_blocks": a.n_blocks,
-                   "row_interval_steps": int(data["step"][1] - data["step"][0])},
-        "error_method": "*_err = max(block standard error with n_blocks blocks, integrated-autocorrelation standard error); both kept as *_err_block, *_err_autocorr; *_err_by_n_blocks gives the block error for other block counts; stress_ratio_err from block ratios",
+        "error_method": "per run: *_err = max(block standard error with n_blocks blocks, integrated-autocorrelation standard error), both kept as *_err_block, *_err_autocorr, and *_err_by_n_blocks for other block counts; stress_ratio_err from block ratios. results: inverse-variance mean of the independent runs (different seeds), *_runs_chi2_per_dof their scatter about it (about 1 if the error bars are right)",
         "stress_sign": "tau = -P_xy (LAMMPS pressure tensor), > 0 for positive shear rate",
         "theta_definition": "sum m|c|^2/(3 N m), c = v - gdot*(y - ylo) e_x (compute temp/deform, extra/dof 0)",
         "theta_rot_definition": "sum I|omega|^2/(3 N m), I = m d^2/10",
         "Z_definition": "contacts per particle (compute contact/atom: pairs with r < d), rattlers included",
-        "shear_run_loop_seconds": shear_loop[0], "shear_run_steps": shear_loop[1],
-        "particle_steps_per_second_shear_run_with_averaging": shear_loop[1] * shear_loop[2] / shear_loop[0],
         "results": res,
+        "runs": runs,
     }
     dest = a.out or Path(__file__).resolve().parent / f"results_{a.point}.json"
     dest.write_text(json.dumps(out, indent=2) + "\n")
-    print(f"{a.point}: window strain {out['window']['strain_min']:.2f}-{out['window']['strain_max']:.2f}, {len(data['step'])} rows -> {dest}")
-    for k in ["p", "shear_stress", "stress_ratio", "theta", "theta_rot", "Z"]:
-        if k in res:
-            extra = "" if k == "stress_ratio" else (f"  (block {res[k + '_err_block']:.3g}, autocorr {res[k + '_err_autocorr']:.3g},"
-                                                    f" tau_int {res[k + '_tau_int_strain']:.2f} strain)")
-            print(f"  {k:14s} {res[k]:.6g} +- {res[k + '_err']:.3g}{extra}")
+    print(f"{a.point}: {len(runs)} run(s) -> {dest}")
+    for r in runs + [{"run_dir": "combined", "results": res, "window": None}]:
+        w = r["window"]
+        print(f" {r['run_dir']}" + (f": strain {w['strain_min']:.2f}-{w['strain_max']:.2f}" if w else ""))
+        for k in ["p", "shear_stress", "stress_ratio", "theta", "theta_rot", "Z"]:
+            q = r["results"]
+            if k in q:
+                extra = ""
+                if k + "_err_block" in q:
+                    extra = (f"  (block {q[k + '_err_block']:.3g}, autocorr {q[k + '_err_autocorr']:.3g},"
+                             f" tau_int {q[k + '_tau_int_strain']:.2f} strain)")
+                elif k + "_runs_chi2_per_dof" in q:
+                    extra = f"  (runs chi2/dof {q[k + '_runs_chi2_per_dof']:.2f})"
+                print(f"   {k:14s} {q[k]:.6g} +- {q[k + '_err']:.3g}{extra}")
 
 
 if __name__ == "__main__":
