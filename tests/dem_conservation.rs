@@ -231,3 +231,50 @@ fn stress_is_symmetric_without_friction_and_isotropic_under_compression() {
         }
     }
 }
+
+#[test]
+fn pressure_servo_reaches_the_target() {
+    // Stress-controlled shear: L̇_y/L_y = g (p − p_t)/p_t drives the box height until the
+    // time-averaged pressure equals the target; with g = 5 the box relaxes in ~0.2 time units,
+    // and the mean over the second half of 20 strain units must sit within the ~5 %
+    // fluctuation of a 300-particle cell.
+    use granflow::dem::cell::Servo;
+    let k = 2.0e3;
+    let t_c = linear_collision_time(k, 0.5, 5.0);
+    let dt = t_c / 25.0;
+    let mut l = law(0.5, 5.0, dt);
+    l.normal = NormalLaw::Linear { k_n: k };
+    l.k_t = 2.0 / 7.0 * k;
+    let (p, bx) = gas::<3>(300, 0.5, 0.1, &l);
+    let n = p.len();
+    let target = 20.0;
+    let mut c = ShearCell::new(
+        p,
+        bx,
+        ForceField::new(l, 0.3, n),
+        Protocol::Steady { rate: 1.0 },
+        Some(Servo {
+            pressure: target,
+            gain: 5.0,
+        }),
+        dt,
+    )
+    .unwrap();
+    c.add_streaming_profile();
+    let mut m = Measurer::new(0.3);
+    let steps = (20.0 / dt).round() as u64;
+    let (mut sum, mut count) = (0.0, 0);
+    for step in 0..steps {
+        let sample = step % 20 == 0;
+        c.advance(sample).unwrap();
+        if sample && step > steps / 2 {
+            sum += m.sample(&c, false).p;
+            count += 1;
+        }
+    }
+    let mean = sum / count as f64;
+    assert!(
+        (mean - target).abs() < 0.05 * target,
+        "⟨p⟩ = {mean}, target {target}"
+    );
+}

@@ -70,7 +70,8 @@ pub fn initial_cell<const D: usize>(case: &DemCase) -> anyhow::Result<ShearCell<
         seed: case.seed.wrapping_add(1),
         skin: skin(case),
     };
-    let (mut p, bx) = pack::<D>(&params, &law).context("packing")?;
+    let (packed, bx) = pack::<D>(&params, &law).context("packing")?;
+    let mut p = layered_order(packed, pp.density);
     let (strain0, rate0) = match case.shear {
         ShearSpec::Steady { rate } => (0.0, rate),
         ShearSpec::Oscillatory { amplitude, .. } => (amplitude, 0.0),
@@ -105,6 +106,29 @@ pub fn initial_cell<const D: usize>(case: &DemCase) -> anyhow::Result<ShearCell<
         servo(case),
         case.run.dt,
     )?)
+}
+
+/// The particles renumbered layer by layer in y (then z, then x), cell-sized layers.
+/// Simple shear moves particles along x but only slowly across y, so particles that are
+/// neighbours keep nearby indices for long times and the force loop finds their data in
+/// cache; on the reference point this gained ≈ 10 % single-thread (2026-12-14, noisy shared
+/// machine).
+fn layered_order<const D: usize>(p: Particles<D>, density: f64) -> Particles<D> {
+    let w = 2.0 * p.max_radius();
+    let key = |x: &SVector<f64, D>| -> (i64, i64, f64) {
+        let z = if D == 3 { (x[2] / w) as i64 } else { 0 };
+        ((x[1] / w) as i64, z, x[0])
+    };
+    let mut order: Vec<usize> = (0..p.len()).collect();
+    order.sort_by(|&a, &b| {
+        let (ka, kb) = (key(&p.x[a]), key(&p.x[b]));
+        ka.0.cmp(&kb.0)
+            .then(ka.1.cmp(&kb.1))
+            .then(ka.2.total_cmp(&kb.2))
+    });
+    let x = order.iter().map(|&i| p.x[i]).collect();
+    let r = order.iter().map(|&i| p.radius[i]).collect();
+    Particles::new(x, r, density)
 }
 
 /// A cell in the state stored in `ck` (no packing, no force evaluation).
