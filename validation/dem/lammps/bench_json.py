@@ -52,7 +52,8 @@ def main():
             best[k] = r
     out = {
         "what": "LAMMPS at the granflow reference point (N = 4000, phi = 0.58, mu = 0.5, k_n = 2e5, gamma_n = 50, dt = 2e-4, gdot = 1), steady sheared state from in.reference, in.bench",
-        "date_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%MZ"),
+        "run_date_utc": max(datetime.datetime.fromtimestamp(p.stat().st_mtime, datetime.timezone.utc)
+                            for p in bench.glob("log.bench_np*_*[0-9]")).strftime("%Y-%m-%dT%H:%MZ"),
         "machine": {"nproc": os.cpu_count(), "cpu_model": cpu_model(), "kernel": platform.release(),
                     "note": "2 cores shared with other agents compiling Rust; see loadavg_before and cpu_use_percent_per_rank"},
         "lammps_version": version,
@@ -60,6 +61,10 @@ def main():
         "runs": runs,
         "best_particle_steps_per_second_by_ranks": {str(k): v["particle_steps_per_second"] for k, v in sorted(best.items())},
         "best_particle_steps_per_cpu_second_by_ranks": {str(k): v["particle_steps_per_cpu_second"] for k, v in sorted(best.items())},
+        "reading": "the 1-rank wall rate of a run with CPU use near 100% is the single-core figure; the per-CPU-second rate is "
+                   "stable across loads for 1 rank. With all cores (MPI ranks = nproc) on a machine whose cores are also busy "
+                   "with other work, ranks wait for each other (Comm dominates the timing breakdown), so that figure measures "
+                   "the contention, not LAMMPS's parallel scaling; it is kept as measured.",
     }
     (HERE / "benchmark.json").write_text(json.dumps(out, indent=2) + "\n")
     for r in runs:

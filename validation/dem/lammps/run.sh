@@ -41,7 +41,7 @@ python3 "$HERE/parse_lammps.py" reference "$HERE"/raw/reference_seed* --strain-m
 python3 "$HERE/parse_lammps.py" dilute "$HERE"/raw/dilute_seed* --strain-min 10
 
 B="$S/bench"
-mkdir -p "$B"
+mkdir -p "$B" "$HERE/raw/bench"
 cp "$S/reference_seed20261216/restart.reference" "$B/"
 cd "$B"
 for i in 1 2; do
@@ -51,4 +51,5 @@ done
 NP="$(nproc)"
 cat /proc/loadavg > "log.bench_np${NP}_1.loadavg"
 mpirun --allow-run-as-root --oversubscribe -np "$NP" lmp -in "$HERE/in.bench" -log "log.bench_np${NP}_1" -screen none
-python3 "$HERE/bench_json.py" "$B"
+cp -p log.bench_* "$HERE/raw/bench/"
+python3 "$HERE/bench_json.py" "$HERE/raw/bench"
