@@ -28,7 +28,7 @@ pub struct Checkpoint {
     pub t: Vec<f64>,
     pub radius: Vec<f64>,
     pub virial: [f64; 9],
-    pub sums_scalars: [f64; 3],
+    pub sums_scalars: [f64; 2],
     pub contacts: usize,
     pub list_start: Vec<usize>,
     pub list_j: Vec<u32>,
@@ -76,7 +76,7 @@ impl Checkpoint {
             t: flat(&cell.p.t),
             radius: cell.p.radius.clone(),
             virial: cell.sums.virial,
-            sums_scalars: [cell.sums.power, cell.sums.normal_viscous, cell.sums.elastic],
+            sums_scalars: [cell.sums.normal_viscous, cell.sums.elastic],
             contacts: cell.sums.contacts,
             sigma_ref: flat(&nl.sigma_ref),
             list_start: nl.start,
@@ -105,9 +105,8 @@ impl Checkpoint {
         cell.p.t = unflat(&self.t);
         cell.p.radius.clone_from(&self.radius);
         cell.sums.virial = self.virial;
-        cell.sums.power = self.sums_scalars[0];
-        cell.sums.normal_viscous = self.sums_scalars[1];
-        cell.sums.elastic = self.sums_scalars[2];
+        cell.sums.normal_viscous = self.sums_scalars[0];
+        cell.sums.elastic = self.sums_scalars[1];
         cell.sums.contacts = self.contacts;
         cell.forces.nlist.restore(ListState {
             start: self.list_start.clone(),

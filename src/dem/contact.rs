@@ -101,9 +101,6 @@ pub struct ContactOut<const D: usize> {
     pub f: SVector<f64, D>,
     /// n × F_t: torque on i is −r_i n × F_t, on j −r_j n × F_t.
     pub n_cross_ft: Spin,
-    /// Power the contact force delivers to the pair's relative motion, F·v_contact (< 0 when
-    /// it dissipates).
-    pub power: f64,
     /// Power dissipated by the normal dashpot, c v_n² (≥ 0).
     pub normal_viscous: f64,
     /// Elastic energy stored in the normal and tangential springs.
@@ -145,7 +142,6 @@ impl ContactLaw {
         let mut out = ContactOut {
             f,
             n_cross_ft: Spin::zeros(),
-            power: f_n * vn,
             normal_viscous: c * vn * vn,
             elastic: e_el,
             f_n,
@@ -186,7 +182,6 @@ impl ContactLaw {
         f += fs;
         out.f = f;
         out.n_cross_ft = cross(&n, &fs);
-        out.power += fs.dot(&vtr);
         out.elastic += 0.5 * self.k_t * s.norm_squared();
         out
     }

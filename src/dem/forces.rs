@@ -18,8 +18,6 @@ use std::ops::Range;
 pub struct ContactSums {
     /// Σ_pairs (x_i − x_j) ⊗ f_ij, row-major 3×3 (the D×D block is used).
     pub virial: [f64; 9],
-    /// Σ F·v_contact: power the contacts deliver to the particles (negative: dissipation).
-    pub power: f64,
     /// Σ c v_n²: power taken by the normal dashpots.
     pub normal_viscous: f64,
     /// Elastic energy in all springs.
@@ -33,7 +31,6 @@ impl ContactSums {
         for k in 0..9 {
             self.virial[k] += o.virial[k];
         }
-        self.power += o.power;
         self.normal_viscous += o.normal_viscous;
         self.elastic += o.elastic;
         self.contacts += o.contacts;
@@ -199,7 +196,6 @@ impl<const D: usize> ForceField<D> {
                                 sums.virial[3 * a + b] += del[a] * out.f[b];
                             }
                         }
-                        sums.power += out.power;
                         sums.normal_viscous += out.normal_viscous;
                         sums.elastic += out.elastic;
                         sums.contacts += 1;

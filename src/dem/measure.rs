@@ -29,8 +29,8 @@ pub struct Sample {
     pub theta: f64,
     /// Rotational temperature Σ I |ω − Ω|² / (n_rot Σ m), Ω = −γ̇/2 e_z the flow's spin.
     pub theta_rot: f64,
-    /// Collisional dissipation per volume (the elastic-energy change is corrected over the
-    /// averaging window, see [`Sample::elastic`]).
+    /// Power the contacts take from the particles' motion, per volume (−Σ F·v_contact / V);
+    /// its mean minus the mean elastic-energy rate is the dissipation Γ.
     pub dissipation: f64,
     /// Part of it taken by the normal dashpots.
     pub dissipation_normal_viscous: f64,
@@ -156,6 +156,18 @@ impl Measurer {
             msum += p.mass[i];
             rot += (p.w[i] - omega_flow).norm_squared() / p.inv_inertia[i];
         }
+        // Contact power Σ_pairs F·v_contact with the full-step velocities (leapfrog energy
+        // accounting: the kinetic energy between half steps changes by F(t)·v(t) dt; the
+        // half-step velocities the dashpots use would add Σ |F|² dt / 2m_eff, ≈ 9 % of Γ at
+        // the reference point). Regrouped per particle with peculiar velocities c:
+        // Σ_pairs F·v_c = Σ_i (f_i·c_i + t_i·ω_i) + γ̇ Σ_pairs F_x Δy (the image shift of the
+        // streaming velocity across a pair is γ̇ Δy).
+        let mut power = bx.rate * cell.sums.virial[3];
+        for i in 0..n {
+            let mut c = p.v[i];
+            c[0] -= bx.streaming(p.x[i][1]);
+            power += p.f[i].dot(&c) + p.t[i].dot(&p.w[i]);
+        }
         let mut total = [0.0; 9];
         for k in 0..9 {
             kin[k] /= vol;
@@ -176,7 +188,7 @@ impl Measurer {
             shear_stress: -total[1],
             theta: ktr * vol / (D as f64 * msum),
             theta_rot: rot / (rotational_dof(D) as f64 * msum),
-            dissipation: -cell.sums.power / vol,
+            dissipation: -power / vol,
             dissipation_normal_viscous: cell.sums.normal_viscous / vol,
             elastic: cell.sums.elastic / vol,
             z,

@@ -63,3 +63,49 @@ pub fn write_vtu<const D: usize>(path: &Path, frame: &ParticleFrame<'_, D>) -> a
     vtk.export(path)
         .map_err(|e| anyhow::anyhow!("{}: cannot write VTK file: {e}", path.display()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Vector2, Vector3};
+
+    #[test]
+    fn frame_reads_back_with_all_fields() {
+        // Round trip through vtkio's reader: 3 disks → 3 points (z = 0) and the five arrays.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.vtu");
+        let x = vec![Vector2::new(0.5, 1.0), Vector2::new(2.0, 3.0), Vector2::new(4.0, 0.25)];
+        let v = vec![Vector2::new(1.0, 0.0); 3];
+        let w = vec![Vector3::new(0.0, 0.0, 2.0); 3];
+        let f = vec![Vector2::zeros(); 3];
+        let frame = ParticleFrame {
+            x: &x,
+            v: &v,
+            w: &w,
+            f: &f,
+            radius: &[0.5, 0.7, 0.5],
+            contacts: &[0, 1, 1],
+        };
+        write_vtu(&path, &frame).unwrap();
+        let vtk = Vtk::import(&path).unwrap();
+        let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
+            panic!("not an unstructured grid")
+        };
+        let vtkio::model::Piece::Inline(piece) = &pieces[0] else {
+            panic!("piece not inline")
+        };
+        assert_eq!(piece.points.len(), 9);
+        let names: Vec<String> = piece
+            .data
+            .point
+            .iter()
+            .map(|a| match a {
+                Attribute::DataArray(d) => d.name.clone(),
+                Attribute::Field { name, .. } => name.clone(),
+            })
+            .collect();
+        for n in ["radius", "velocity", "angular_velocity", "contact_force", "contacts"] {
+            assert!(names.iter().any(|m| m == n), "{n} missing in {names:?}");
+        }
+    }
+}
