@@ -278,3 +278,45 @@ fn pressure_servo_reaches_the_target() {
         "⟨p⟩ = {mean}, target {target}"
     );
 }
+
+#[test]
+fn sheared_energy_balance_closes() {
+    // Steady homogeneous shear: the work of the Lees–Edwards boundaries, γ̇ τ V, is the
+    // collisional dissipation Γ V on average (spec dem.md). Frictional, damped, soft (k = 2e3)
+    // 3D cell, 4 strain units of transient, then 16 averaged; the difference of the two
+    // means is a time-discretisation error O(dt/t_c) plus the statistical error of ~1 %.
+    let k = 2.0e3;
+    let t_c = linear_collision_time(k, 0.5, 5.0);
+    let dt = t_c / 25.0;
+    let mut l = law(0.5, 5.0, dt);
+    l.normal = NormalLaw::Linear { k_n: k };
+    l.k_t = 2.0 / 7.0 * k;
+    let (p, bx) = gas::<3>(300, 0.55, 0.1, &l);
+    let mut c = cell(p, bx, l, 1.0);
+    let mut m = Measurer::new(0.3);
+    let steps = (20.0 / dt).round() as u64;
+    let (mut diss, mut input, mut count) = (0.0, 0.0, 0);
+    // (t, elastic energy) of the first and last samples: the elastic-energy change over the
+    // window is subtracted from the sampled contact power once.
+    let mut first: Option<(f64, f64)> = None;
+    let mut last = (0.0, 0.0);
+    for step in 0..steps {
+        let sample = step % 10 == 0;
+        c.advance(sample).unwrap();
+        if sample && step as f64 * dt > 4.0 {
+            let s = m.sample(&c, false);
+            diss += s.dissipation;
+            input += s.rate * s.shear_stress;
+            count += 1;
+            first.get_or_insert((s.t, s.elastic));
+            last = (s.t, s.elastic);
+        }
+    }
+    let (t0, e0) = first.unwrap();
+    let gamma = diss / count as f64 - (last.1 - e0) / (last.0 - t0);
+    let work = input / count as f64;
+    assert!(
+        (gamma / work - 1.0).abs() < 0.03,
+        "Γ = {gamma}, γ̇τ = {work}"
+    );
+}
