@@ -40,6 +40,18 @@ pub struct Checkpoint {
     pub history: Vec<f64>,
     pub samples: Vec<Sample>,
     pub gr: PairHistogram,
+    /// Shear steps, wall and CPU seconds of the run so far (across restarts), for the
+    /// throughput in the summary.
+    #[serde(default)]
+    pub timing: Timing,
+}
+
+/// Accumulated cost of the shear stepping.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Timing {
+    pub steps: u64,
+    pub wall_s: f64,
+    pub cpu_s: f64,
 }
 
 fn flat<const R: usize>(v: &[SVector<f64, R>]) -> Vec<f64> {
@@ -59,6 +71,7 @@ impl Checkpoint {
         cell: &ShearCell<D>,
         samples: &[Sample],
         gr: &PairHistogram,
+        timing: Timing,
     ) -> Self {
         let nl = cell.forces.nlist.state();
         Self {
@@ -88,6 +101,7 @@ impl Checkpoint {
             history: flat(&cell.forces.history()),
             samples: samples.to_vec(),
             gr: gr.clone(),
+            timing,
         }
     }
 

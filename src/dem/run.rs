@@ -3,7 +3,7 @@
 
 use super::case::{DemCase, ShearSpec};
 use super::cell::{Protocol, Servo, ShearCell};
-use super::checkpoint::Checkpoint;
+use super::checkpoint::{Checkpoint, Timing};
 use super::forces::ForceField;
 use super::lees_edwards::LeesEdwardsBox;
 use super::measure::{contact_counts, Measurer, Sample};
@@ -172,6 +172,7 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
     let identity = restart_identity(case);
     let mut measurer = Measurer::new(case.run.skin);
     let mut samples: Vec<Sample> = Vec::new();
+    let mut before = Timing::default();
     let mut cell = match &opts.restart {
         Some(path) => {
             let ck = Checkpoint::read(path)?;
@@ -183,6 +184,7 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
             }
             samples.clone_from(&ck.samples);
             measurer.gr = ck.gr.clone();
+            before = ck.timing;
             restored_cell::<D>(case, &ck)
         }
         None => initial_cell::<D>(case)?,
@@ -215,6 +217,11 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
     let start_step = cell.step;
     let t_run = Instant::now();
     let cpu_start = process_cpu_seconds();
+    let timing = |cell: &ShearCell<D>| Timing {
+        steps: before.steps + (cell.step - start_step),
+        wall_s: before.wall_s + t_run.elapsed().as_secs_f64(),
+        cpu_s: before.cpu_s + process_cpu_seconds() - cpu_start,
+    };
     let mut failure: Option<anyhow::Error> = None;
     while cell.step < end {
         let next = cell.step + 1;
@@ -256,7 +263,14 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
             write_pvd(&out.join("particles.pvd"), &vtk_entries)?;
         }
         if case.output.checkpoint_every > 0 && next % case.output.checkpoint_every == 0 {
-            Checkpoint::capture(identity.clone(), &cell, &samples, &measurer.gr).write(&ck_path)?;
+            Checkpoint::capture(
+                identity.clone(),
+                &cell,
+                &samples,
+                &measurer.gr,
+                timing(&cell),
+            )
+            .write(&ck_path)?;
         }
         if next % 100 == 0 {
             bar.set_position(next);
@@ -264,23 +278,22 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
     }
     bar.finish_and_clear();
     ts.flush()?;
-    let wall = t_run.elapsed().as_secs_f64();
-    let cpu = process_cpu_seconds() - cpu_start;
-    Checkpoint::capture(identity, &cell, &samples, &measurer.gr).write(&ck_path)?;
+    let total = timing(&cell);
+    Checkpoint::capture(identity, &cell, &samples, &measurer.gr, total).write(&ck_path)?;
     if let Some(e) = failure {
         return Err(e.context(format!(
             "run stopped; outputs so far are in {}",
             out.display()
         )));
     }
-    let steps = cell.step - start_step;
+    let particle_steps = total.steps as f64 * cell.p.len() as f64;
     let info = RunInfo {
-        wall_time_s: wall,
+        wall_time_s: total.wall_s,
         packing_wall_time_s: packing_wall,
         steps: cell.step,
-        particle_steps_per_second: (steps as f64 * cell.p.len() as f64) / wall,
-        cpu_time_s: cpu,
-        particle_steps_per_cpu_second: (steps as f64 * cell.p.len() as f64) / cpu,
+        particle_steps_per_second: particle_steps / total.wall_s,
+        cpu_time_s: total.cpu_s,
+        particle_steps_per_cpu_second: particle_steps / total.cpu_s,
         neighbour_builds: cell.forces.nlist.builds,
         threads: rayon::current_num_threads(),
         collision_time: case.collision_time(),
