@@ -141,15 +141,38 @@ fn no_particle_is_lost_and_the_list_stays_complete_under_long_shear() {
     let mut l = law(0.5, 5.0, dt);
     l.normal = NormalLaw::Linear { k_n: k };
     l.k_t = 2.0 / 7.0 * k;
-    let (p, bx) = gas::<3>(250, 0.55, 0.1, &l);
+    let (mut p, bx) = gas::<3>(250, 0.55, 0.1, &l);
+    let mean = p.momentum() / p.mass.iter().sum::<f64>();
+    for v in p.v.iter_mut() {
+        *v -= mean;
+    }
     let n = p.len();
     let mut c = cell(p, bx, l, 1.0);
+    // Peculiar momentum Σ m (v − u(y)): Lees–Edwards re-imaging keeps each particle's
+    // peculiar velocity, pair forces cancel, and d/dt Σ m c_x = −γ̇ Σ m c_y with Σ m c_y
+    // conserved; so with zero initial peculiar momentum it stays zero to round-off.
+    let peculiar = |c: &ShearCell<3>| -> SVector<f64, 3> {
+        let mut s = SVector::zeros();
+        for i in 0..c.p.len() {
+            let mut v = c.p.v[i];
+            v[0] -= c.bx.streaming(c.p.x[i][1]);
+            s += v * c.p.mass[i];
+        }
+        s
+    };
+    let p0 = peculiar(&c);
     let steps = (30.0 / dt).round() as u64;
     for _ in 0..steps {
         c.advance(false).unwrap();
     }
     assert_eq!(c.p.len(), n);
     assert!((c.strain - steps as f64 * dt).abs() < 1e-9);
+    let scale: f64 = c.p.mass.iter().sum::<f64>() * c.bx.l[1];
+    let dp = (peculiar(&c) - p0).norm();
+    assert!(
+        dp < 1e-9 * scale,
+        "peculiar momentum drifted by {dp} (scale {scale})"
+    );
     for x in &c.p.x {
         for k in 0..3 {
             assert!(
