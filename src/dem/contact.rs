@@ -155,23 +155,24 @@ impl ContactLaw {
         let vtr = vt - spin_cross(&wr, &p.del);
         // Spring update, then bring it into the current tangent plane.
         *s += vtr * self.dt;
-        let shrmag = s.norm();
+        let s_pre = *s;
         let rsht = s.dot(&p.del) / p.rsq;
         *s -= p.del * rsht;
         if self.rotation == HistoryRotation::Rotate {
             let m = s.norm();
             if m > 0.0 {
-                *s *= shrmag / m;
+                *s *= s_pre.norm() / m;
             }
         }
         let c_t = c * self.gamma_t_ratio;
         let mut fs = -(*s * self.k_t + vtr * c_t);
-        let fsmag = fs.norm();
+        let fs2 = fs.norm_squared();
         let fmax = self.mu * f_n.abs();
-        if fsmag > fmax {
-            if shrmag != 0.0 {
+        // Compare squares so that the square roots are taken only for sliding contacts.
+        if fs2 > fmax * fmax {
+            if s_pre != SVector::<f64, D>::zeros() {
                 // Slip: put k_t s + c_t v_t on the Coulomb circle (LAMMPS's rescaling).
-                let ratio = fmax / fsmag;
+                let ratio = fmax / fs2.sqrt();
                 let damp = vtr * (c_t / self.k_t);
                 *s = (*s + damp) * ratio - damp;
                 fs *= ratio;
