@@ -253,7 +253,9 @@ fn moduli(win: &[&Sample], amplitude: f64, omega: f64) -> (Estimate, Estimate, u
         .last()
         .map_or(0.0, |s| (s.t - first.t) / (win.len().max(2) - 1) as f64);
     let last = win.last().map_or(0, |s| cycle(s.t + interval));
-    let mut k = cycle(first.t) + i64::from(first.t / period - (cycle(first.t) as f64) > 1e-6);
+    // The first cycle counts when the window starts within one sample interval of its start.
+    let start_gap = first.t - cycle(first.t) as f64 * period;
+    let mut k = cycle(first.t) + i64::from(start_gap > interval * (1.0 + 1e-9));
     while k < last {
         let cyc: Vec<&&Sample> = win.iter().filter(|s| cycle(s.t) == k).collect();
         if cyc.len() < 2 {
