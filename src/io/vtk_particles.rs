@@ -74,7 +74,11 @@ mod tests {
         // Round trip through vtkio's reader: 3 disks → 3 points (z = 0) and the five arrays.
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("p.vtu");
-        let x = vec![Vector2::new(0.5, 1.0), Vector2::new(2.0, 3.0), Vector2::new(4.0, 0.25)];
+        let x = vec![
+            Vector2::new(0.5, 1.0),
+            Vector2::new(2.0, 3.0),
+            Vector2::new(4.0, 0.25),
+        ];
         let v = vec![Vector2::new(1.0, 0.0); 3];
         let w = vec![Vector3::new(0.0, 0.0, 2.0); 3];
         let f = vec![Vector2::zeros(); 3];
@@ -104,7 +108,13 @@ mod tests {
                 Attribute::Field { name, .. } => name.clone(),
             })
             .collect();
-        for n in ["radius", "velocity", "angular_velocity", "contact_force", "contacts"] {
+        for n in [
+            "radius",
+            "velocity",
+            "angular_velocity",
+            "contact_force",
+            "contacts",
+        ] {
             assert!(names.iter().any(|m| m == n), "{n} missing in {names:?}");
         }
     }
