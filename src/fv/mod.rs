@@ -1,1 +1,18 @@
-//! The finite-volume solver (spec: shared/spec/continuum.md). Owned by the FV work (issue 4).
+//! The finite-volume solver (spec: shared/spec/continuum.md).
+//!
+//! - [`mesh`]: structured staggered grid, planar or axisymmetric, with a cell mask.
+//! - [`fields`]: φ, u, Θ, p and the derived τ, I, μ_eff.
+//! - [`boundary`]: side conditions, walls (no-slip, free-slip, Johnson–Jackson), free surface.
+//! - [`discretise`]: conservative two-point diffusion, upwind/TVD convection, implicit time terms.
+//! - [`linear`]: sparse LU through faer.
+//! - [`column`]: the fully developed 1D column (chute, Couette cell) — momentum, energy and
+//!   equation of state on a mass coordinate — as a residual.
+//! - [`solver`]: pseudo-time Newton with a coloured finite-difference Jacobian for it.
+
+pub mod boundary;
+pub mod column;
+pub mod discretise;
+pub mod fields;
+pub mod linear;
+pub mod mesh;
+pub mod solver;

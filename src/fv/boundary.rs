@@ -1,0 +1,121 @@
+//! Boundary conditions: per-side conditions for the scalar transport operator of
+//! [`crate::fv::discretise`], and the wall / free-surface conditions of the
+//! granular momentum and energy equations (Johnson & Jackson 1987 as in MFIX;
+//! spec: closures.md §5).
+
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Condition on one side of a 2D grid for a cell-centred scalar.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SideBc {
+    /// Periodic with the opposite side (both must say so).
+    Periodic,
+    /// Prescribed face value, one per boundary face along the side (Dirichlet;
+    /// also a no-slip wall for a velocity component, a moving wall's speed).
+    Value(Vec<f64>),
+    /// Prescribed diffusive flux per unit area *into* the domain, one per face
+    /// (Neumann; zero = symmetry, adiabatic wall, free-slip, zero-gradient outflow).
+    Flux(Vec<f64>),
+}
+
+/// The four sides of a 2D grid: west/east are x-min/x-max (r-min/r-max),
+/// south/north are z-min/z-max.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SideBcs {
+    pub west: SideBc,
+    pub east: SideBc,
+    pub south: SideBc,
+    pub north: SideBc,
+}
+
+/// Tangential-momentum condition at a wall.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum SlipBc {
+    /// u = u_wall at the wall (bumpy base, rough wall).
+    NoSlip,
+    /// Zero shear stress.
+    FreeSlip,
+    /// Johnson & Jackson (1987), closures.md §5:
+    /// n·τ·t̂ + (π√3/6) φ' ρ_s (φ/φ_max) g0 √Θ |u_sl| = 0.
+    JohnsonJackson {
+        /// Specularity coefficient φ' ∈ [0, 1].
+        specularity: f64,
+    },
+}
+
+/// Granular-energy condition at a wall.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum EnergyBc {
+    /// Zero heat flux: the wall neither injects nor removes fluctuation energy.
+    Adiabatic,
+    /// Johnson & Jackson (1987), closures.md §5: flux into the flow
+    /// q_in = (π√3/(6φ_max)) φ' ρ_s φ g0 √Θ |u_sl|² − (π√3/(4φ_max))(1 − e_w²) ρ_s φ g0 Θ^{3/2}.
+    /// The slip-work term uses the specularity of the wall's [`SlipBc`] (zero
+    /// for no-slip and free-slip walls, which then only dissipate).
+    JohnsonJackson {
+        /// Particle–wall restitution coefficient e_w ∈ [0, 1].
+        wall_restitution: f64,
+    },
+}
+
+/// A wall of a 1D column (or a grid side): its tangential speed and conditions.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallBc {
+    /// Tangential wall velocity [m/s].
+    #[serde(default)]
+    pub velocity: f64,
+    pub slip: SlipBc,
+    pub energy: EnergyBc,
+}
+
+/// The top of a column: a wall, or a free surface (τ = 0, p = 0, zero heat flux).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TopBc {
+    Wall(WallBc),
+    FreeSurface,
+}
+
+impl SlipBc {
+    /// Specularity φ' of the wall (0 when the wall does no slip work).
+    pub fn specularity(&self) -> f64 {
+        match *self {
+            SlipBc::JohnsonJackson { specularity } => specularity,
+            SlipBc::NoSlip | SlipBc::FreeSlip => 0.0,
+        }
+    }
+}
+
+/// Johnson–Jackson slip coefficient C with wall shear stress τ_w = C u_sl
+/// (closures.md §5, momentum): C = (π√3/6) φ' ρ_s (φ/φ_max) g0 √Θ.
+pub fn jj_slip_coefficient(specularity: f64, rho_s: f64, phi: f64, phi_max: f64, g0: f64, theta: f64) -> f64 {
+    PI * 3f64.sqrt() / 6.0 * specularity * rho_s * (phi / phi_max) * g0 * theta.max(0.0).sqrt()
+}
+
+/// Johnson–Jackson energy flux into the flow (closures.md §5, energy):
+/// C u_sl² − (π√3/(4φ_max))(1 − e_w²) ρ_s φ g0 Θ^{3/2}; `slip_work` is C u_sl².
+pub fn jj_energy_flux(slip_work: f64, wall_restitution: f64, rho_s: f64, phi: f64, phi_max: f64, g0: f64, theta: f64) -> f64 {
+    let th = theta.max(0.0);
+    slip_work - PI * 3f64.sqrt() / (4.0 * phi_max) * (1.0 - wall_restitution * wall_restitution) * rho_s * phi * g0 * th * th.sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn jj_momentum_and_energy_share_the_slip_work() {
+        // The slip power τ_w u_sl = C u_sl² appears unchanged as the production term of the
+        // JJ energy condition (closures.md §5: (π√3/(6φ_max)) φ' ρ_s φ g0 √Θ u_sl² = C u_sl²).
+        let (sp, rho, phi, pmax, g0, th, usl) = (0.3, 2500.0, 0.5, 0.64, 4.0, 0.02, 0.7);
+        let c = jj_slip_coefficient(sp, rho, phi, pmax, g0, th);
+        let q = jj_energy_flux(c * usl * usl, 1.0, rho, phi, pmax, g0, th);
+        let direct = PI * 3f64.sqrt() / (6.0 * pmax) * sp * rho * phi * g0 * th.sqrt() * usl * usl;
+        approx::assert_relative_eq!(q, direct, max_relative = 1e-14);
+        // Elastic wall (e_w = 1) without slip exchanges no energy.
+        assert_eq!(jj_energy_flux(0.0, 1.0, rho, phi, pmax, g0, th), 0.0);
+    }
+}

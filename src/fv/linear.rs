@@ -1,0 +1,102 @@
+//! Sparse linear solves through faer (sparse LU with partial pivoting).
+
+use faer::prelude::Solve;
+use faer::sparse::{SparseColMat, Triplet};
+
+/// Why a sparse solve failed.
+#[derive(Debug, thiserror::Error)]
+pub enum LinearError {
+    #[error("cannot build the sparse matrix: {0}")]
+    Build(String),
+    #[error("sparse LU failed (singular matrix): {0}")]
+    Factor(String),
+    #[error("the linear solve produced non-finite values")]
+    NonFinite,
+}
+
+/// A square sparse matrix under assembly, as (row, col, value) triplets;
+/// duplicate entries are summed.
+#[derive(Clone, Debug, Default)]
+pub struct Assembly {
+    n: usize,
+    entries: Vec<Triplet<usize, usize, f64>>,
+}
+
+impl Assembly {
+    pub fn new(n: usize) -> Self {
+        Self {
+            n,
+            entries: Vec::with_capacity(5 * n),
+        }
+    }
+    pub fn size(&self) -> usize {
+        self.n
+    }
+    /// Add `value` to entry (row, col).
+    pub fn add(&mut self, row: usize, col: usize, value: f64) {
+        self.entries.push(Triplet::new(row, col, value));
+    }
+    /// Forget the entries, keep the capacity (no allocation per Newton step).
+    pub fn clear(&mut self) {
+        self.entries.clear();
+    }
+
+    /// Solve A x = b by sparse LU.
+    pub fn solve(&self, b: &[f64]) -> Result<Vec<f64>, LinearError> {
+        let a = SparseColMat::<usize, f64>::try_new_from_triplets(self.n, self.n, &self.entries)
+            .map_err(|e| LinearError::Build(format!("{e:?}")))?;
+        let lu = a.sp_lu().map_err(|e| LinearError::Factor(format!("{e:?}")))?;
+        let rhs = faer::col::Col::from_fn(self.n, |i| b[i]);
+        let x = lu.solve(&rhs);
+        let out: Vec<f64> = (0..self.n).map(|i| x[i]).collect();
+        if out.iter().all(|v| v.is_finite()) {
+            Ok(out)
+        } else {
+            Err(LinearError::NonFinite)
+        }
+    }
+
+    /// y = A x (for residual checks).
+    pub fn apply(&self, x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; self.n];
+        for t in &self.entries {
+            y[t.row] += t.val * x[t.col];
+        }
+        y
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solves_a_tridiagonal_system_exactly() {
+        // −x_{i−1} + 2x_i − x_{i+1} = b with x = i² has b = −2 inside (exact second difference).
+        let n = 6;
+        let mut a = Assembly::new(n);
+        let x: Vec<f64> = (0..n).map(|i| (i * i) as f64).collect();
+        for i in 0..n {
+            a.add(i, i, 2.0);
+            if i > 0 {
+                a.add(i, i - 1, -1.0);
+            }
+            if i + 1 < n {
+                a.add(i, i + 1, -1.0);
+            }
+        }
+        let b = a.apply(&x);
+        let y = a.solve(&b).unwrap();
+        for i in 0..n {
+            approx::assert_abs_diff_eq!(y[i], x[i], epsilon = 1e-12);
+        }
+    }
+
+    #[test]
+    fn singular_matrix_is_an_error_not_a_panic() {
+        let mut a = Assembly::new(2);
+        a.add(0, 0, 1.0);
+        a.add(1, 0, 1.0);
+        assert!(a.solve(&[1.0, 2.0]).is_err());
+    }
+}

@@ -1,0 +1,361 @@
+//! Steady solution of a [`Column`] by pseudo-transient continuation (Kelley &
+//! Keyes, SIAM J. Numer. Anal. 35, 508, 1998): one Newton step of a backward-Euler
+//! pseudo-time step per iteration, the step Δt growing by switched evolution
+//! relaxation (Δt ← Δt·‖R_old‖/‖R_new‖) until the iteration is plain Newton.
+//!
+//! The Jacobian is a finite-difference one, coloured so that 9 residual
+//! evaluations give all of it: a cell's residual depends only on its own and its
+//! two neighbours' unknowns, so perturbing every third cell at once separates
+//! the columns (Curtis, Powell & Reid, IMA J. Appl. Math. 13, 117, 1974). The
+//! top-pressure unknown of a confined cell adds one dense column (by finite
+//! difference) and its gap row is analytic. Rows are scaled by their magnitude
+//! before the sparse LU (faer) so momentum [Pa] and energy [W/m²] rows are
+//! comparable.
+//!
+//! Convergence: the scaled residual ‖R‖ = max_i |R_i|/S_i, where S_i is the sum
+//! of the magnitudes of the terms of row i, falls below `tolerance`.
+
+use crate::fv::column::{Column, Profile, Residual, F, T, VARS};
+use crate::fv::linear::{Assembly, LinearError};
+
+/// Parameters of the steady solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SteadyParams {
+    /// Scaled residual at which the state counts as steady.
+    pub tolerance: f64,
+    /// Maximum number of pseudo-time iterations (accepted or rejected).
+    pub max_iterations: usize,
+    /// First pseudo-time step [s].
+    pub dt_initial: f64,
+    /// Step below which the continuation gives up [s].
+    pub dt_min: f64,
+    /// Largest factor by which Δt may grow in one iteration.
+    pub dt_growth: f64,
+}
+
+impl Default for SteadyParams {
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-9,
+            max_iterations: 400,
+            dt_initial: 1e-3,
+            dt_min: 1e-14,
+            dt_growth: 10.0,
+        }
+    }
+}
+
+/// What the solve did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SteadyInfo {
+    pub iterations: usize,
+    /// Final scaled residual.
+    pub residual: f64,
+    /// Scaled residual before each iteration, and the final one.
+    pub history: Vec<f64>,
+    /// Pseudo-time reached [s].
+    pub pseudo_time: f64,
+}
+
+/// Why the solve stopped without a steady state.
+#[derive(Debug, thiserror::Error)]
+pub enum SteadyError {
+    #[error("no steady state after {iterations} iterations: scaled residual {residual:.3e} (tolerance {tolerance:.1e}); {diagnosis}")]
+    NoConvergence {
+        iterations: usize,
+        residual: f64,
+        tolerance: f64,
+        diagnosis: String,
+        history: Vec<f64>,
+    },
+    #[error("pseudo-time step fell below {dt_min:.1e} s at iteration {iteration} (scaled residual {residual:.3e}); {diagnosis}")]
+    Stalled {
+        iteration: usize,
+        residual: f64,
+        dt_min: f64,
+        diagnosis: String,
+        history: Vec<f64>,
+    },
+    #[error("linear solve failed at iteration {iteration}: {source}")]
+    Linear {
+        iteration: usize,
+        #[source]
+        source: LinearError,
+    },
+}
+
+impl SteadyError {
+    /// The residual history up to the failure.
+    pub fn history(&self) -> &[f64] {
+        match self {
+            SteadyError::NoConvergence { history, .. } | SteadyError::Stalled { history, .. } => history,
+            SteadyError::Linear { .. } => &[],
+        }
+    }
+}
+
+/// One accepted iteration, for progress reports and snapshots.
+pub struct Progress<'a> {
+    pub iteration: usize,
+    pub residual: f64,
+    pub pseudo_time: f64,
+    pub state: &'a [f64],
+}
+
+/// Relative finite-difference step (√ε, Dennis & Schnabel §5.4).
+const FD_REL: f64 = 1.5e-8;
+/// Fraction of the distance to a bound a Newton step may cover (interior-point
+/// "fraction to the boundary" rule), so φ and Θ stay strictly admissible.
+const TO_BOUNDARY: f64 = 0.9;
+/// A step whose residual grows by more than this factor is rejected and Δt cut.
+const REJECT_GROWTH: f64 = 20.0;
+
+/// Work arrays of the solve, reused across iterations.
+struct Work {
+    profile: Profile,
+    r: Vec<f64>,
+    s: Vec<f64>,
+    r1: Vec<f64>,
+    s1: Vec<f64>,
+    xp: Vec<f64>,
+    jac: Assembly,
+}
+
+/// Scaled max-norm of the steady residual of `x`.
+fn steady_norm(col: &Column<'_>, x: &[f64], w: &mut Work) -> f64 {
+    col.residual(
+        x,
+        None,
+        &mut w.profile,
+        Residual {
+            r: &mut w.r,
+            scale: &mut w.s,
+        },
+    );
+    w.r.iter().zip(&w.s).fold(0.0f64, |a, (r, s)| if r.is_finite() { a.max((r / s).abs()) } else { f64::INFINITY })
+}
+
+/// Describe the state a failed solve ended in (which bound it ran into).
+pub fn diagnose(col: &Column<'_>, x: &[f64]) -> String {
+    let n = col.cells();
+    let limit = col.phi_max();
+    let at_limit = (0..n).filter(|&i| x[VARS * i + F] >= limit * (1.0 - 1e-3)).count();
+    let dilute = (0..n).filter(|&i| x[VARS * i + F] <= 1e-3).count();
+    let th_max = (0..n).map(|i| x[VARS * i + T]).fold(0.0f64, f64::max);
+    let mut parts = Vec::new();
+    if at_limit > 0 {
+        parts.push(format!(
+            "φ is at the closure limit φ_c = {:.4} in {at_limit} of {n} cells (the layer jams: the closure gives no flowing steady state here)",
+            col.closure.phi_limit()
+        ));
+    }
+    if dilute > 0 {
+        parts.push(format!(
+            "φ < 1e-3 in {dilute} of {n} cells (the layer dilates without bound: it accelerates, no steady state), max Θ = {th_max:.3e} m²/s²"
+        ));
+    }
+    if parts.is_empty() {
+        parts.push(format!("closure `{}`: no bound active; max Θ = {th_max:.3e} m²/s²", col.closure.name()));
+    }
+    parts.join("; ")
+}
+
+/// Solve `col` for its steady state, starting from (and overwriting) `x`.
+/// `theta_ref` sets the Θ floor. `observe` sees each accepted iteration.
+pub fn solve_steady(
+    col: &Column<'_>,
+    x: &mut [f64],
+    theta_ref: f64,
+    params: &SteadyParams,
+    observe: &mut dyn FnMut(&Progress<'_>),
+) -> Result<SteadyInfo, SteadyError> {
+    let m = col.unknowns();
+    let mut w = Work {
+        profile: Profile::default(),
+        r: vec![0.0; m],
+        s: vec![0.0; m],
+        r1: vec![0.0; m],
+        s1: vec![0.0; m],
+        xp: vec![0.0; m],
+        jac: Assembly::new(m),
+    };
+    let mut x_old = x.to_vec();
+    let mut trial = vec![0.0; m];
+    let mut history = Vec::new();
+    let mut dt = params.dt_initial;
+    let mut time = 0.0;
+    col.clamp(x, theta_ref);
+    let mut norm = steady_norm(col, x, &mut w);
+    history.push(norm);
+    for iteration in 1..=params.max_iterations {
+        if norm < params.tolerance {
+            return Ok(SteadyInfo {
+                iterations: iteration - 1,
+                residual: norm,
+                history,
+                pseudo_time: time,
+            });
+        }
+        x_old.copy_from_slice(x);
+        jacobian(col, x, &x_old, dt, &mut w);
+        // Solve (D J) δ = −D R with the steady+transient residual R at x (= x_old).
+        let rhs: Vec<f64> = w.r.iter().zip(&w.s).map(|(r, s)| -r / s).collect();
+        let delta = w.jac.solve(&rhs).map_err(|source| SteadyError::Linear { iteration, source })?;
+        let alpha = step_limit(col, x, &delta);
+        for k in 0..m {
+            trial[k] = x[k] + alpha * delta[k];
+        }
+        col.clamp(&mut trial, theta_ref);
+        let new_norm = steady_norm(col, &trial, &mut w);
+        if !new_norm.is_finite() || new_norm > REJECT_GROWTH * norm {
+            dt *= 0.25;
+            if dt < params.dt_min {
+                return Err(SteadyError::Stalled {
+                    iteration,
+                    residual: norm,
+                    dt_min: params.dt_min,
+                    diagnosis: diagnose(col, x),
+                    history,
+                });
+            }
+            continue;
+        }
+        x.copy_from_slice(&trial);
+        time += dt;
+        dt *= (norm / new_norm).clamp(0.5, params.dt_growth);
+        norm = new_norm;
+        history.push(norm);
+        observe(&Progress {
+            iteration,
+            residual: norm,
+            pseudo_time: time,
+            state: x,
+        });
+    }
+    if norm < params.tolerance {
+        return Ok(SteadyInfo {
+            iterations: params.max_iterations,
+            residual: norm,
+            history,
+            pseudo_time: time,
+        });
+    }
+    Err(SteadyError::NoConvergence {
+        iterations: params.max_iterations,
+        residual: norm,
+        tolerance: params.tolerance,
+        diagnosis: diagnose(col, x),
+        history,
+    })
+}
+
+/// Largest α ≤ 1 keeping φ inside (0, φ_max) and Θ > 0 by the fraction-to-boundary rule.
+fn step_limit(col: &Column<'_>, x: &[f64], d: &[f64]) -> f64 {
+    let hi = col.phi_max();
+    let mut alpha = 1.0f64;
+    for i in 0..col.cells() {
+        let (f, df) = (x[VARS * i + F], d[VARS * i + F]);
+        if df > 0.0 {
+            alpha = alpha.min(TO_BOUNDARY * (hi - f) / df);
+        } else if df < 0.0 {
+            alpha = alpha.min(TO_BOUNDARY * f / -df);
+        }
+        let (t, dtheta) = (x[VARS * i + T], d[VARS * i + T]);
+        if dtheta < 0.0 && t > 0.0 {
+            alpha = alpha.min(TO_BOUNDARY * t / -dtheta);
+        }
+    }
+    alpha.max(0.0)
+}
+
+/// Assemble the row-scaled Jacobian of the pseudo-time residual at `x` into
+/// `w.jac`, leaving the residual in `w.r` and its scales in `w.s`.
+fn jacobian(col: &Column<'_>, x: &[f64], x_old: &[f64], dt: f64, w: &mut Work) {
+    let n = col.cells();
+    col.residual(
+        x,
+        Some((x_old, dt)),
+        &mut w.profile,
+        Residual {
+            r: &mut w.r,
+            scale: &mut w.s,
+        },
+    );
+    w.jac.clear();
+    // Typical magnitude of each variable, so a zero entry still gets a sensible step.
+    let mut typical = [0.0f64; VARS];
+    for i in 0..n {
+        for v in 0..VARS {
+            typical[v] = typical[v].max(x[VARS * i + v].abs());
+        }
+    }
+    for t in typical.iter_mut() {
+        if *t == 0.0 {
+            *t = 1.0;
+        }
+    }
+    for colour in 0..3 {
+        for v in 0..VARS {
+            w.xp.copy_from_slice(x);
+            let mut any = false;
+            for i in (colour..n).step_by(3) {
+                let k = VARS * i + v;
+                let h = FD_REL * x[k].abs().max(typical[v]);
+                w.xp[k] = x[k] + h;
+                any = true;
+            }
+            if !any {
+                continue;
+            }
+            col.residual(
+                &w.xp,
+                Some((x_old, dt)),
+                &mut w.profile,
+                Residual {
+                    r: &mut w.r1,
+                    scale: &mut w.s1,
+                },
+            );
+            for i in (colour..n).step_by(3) {
+                let k = VARS * i + v;
+                let h = w.xp[k] - x[k];
+                for c in i.saturating_sub(1)..(i + 2).min(n) {
+                    for row in VARS * c..VARS * c + VARS {
+                        let dj = (w.r1[row] - w.r[row]) / h;
+                        if dj != 0.0 {
+                            w.jac.add(row, k, dj / w.s[row]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    if col.confined() {
+        let k = VARS * n;
+        // Dense column of the top pressure.
+        w.xp.copy_from_slice(x);
+        let h = FD_REL * x[k].abs().max(1e-30);
+        w.xp[k] = x[k] + h;
+        col.residual(
+            &w.xp,
+            Some((x_old, dt)),
+            &mut w.profile,
+            Residual {
+                r: &mut w.r1,
+                scale: &mut w.s1,
+            },
+        );
+        for row in 0..VARS * n {
+            let dj = (w.r1[row] - w.r[row]) / h;
+            if dj != 0.0 {
+                w.jac.add(row, k, dj / w.s[row]);
+            }
+        }
+        // Gap row Σ Δm_i/(ρ_s φ_i) − H: ∂/∂φ_i = −Δz_i/φ_i, exact.
+        let rho_s = col.closure.material().rho_s;
+        for i in 0..n {
+            let phi = x[VARS * i + F];
+            w.jac.add(k, VARS * i + F, -col.dm[i] / (rho_s * phi * phi) / w.s[k]);
+        }
+    }
+}

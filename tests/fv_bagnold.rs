@@ -1,0 +1,94 @@
+//! The μ(I) chute: the column solver against the exact Bagnold profile
+//! (spec continuum.md "Chute"), with the observed order under grid refinement.
+
+use granflow::closures::{Closure, ClosureKind, LocalState, Material, Response};
+use granflow::fv::boundary::{EnergyBc, SlipBc, TopBc, WallBc};
+use granflow::fv::column::{Column, Profile};
+use granflow::fv::solver::{solve_steady, SteadyParams};
+
+/// Test fixture until the library's μ(I) closure is merged: τ = μ(I) p,
+/// μ(I) = μ_s + (μ_2 − μ_s)/(I0/I + 1) (closures.md §4), glass beads.
+struct MuIFixture {
+    material: Material,
+}
+const MU_S: f64 = 0.381_863_058_6; // tan 20.9°
+const MU_2: f64 = 0.643_468_497_1; // tan 32.76°
+const I0: f64 = 0.279;
+impl Closure for MuIFixture {
+    fn name(&self) -> &str {
+        "mu-i fixture"
+    }
+    fn material(&self) -> &Material {
+        &self.material
+    }
+    fn kind(&self) -> ClosureKind {
+        ClosureKind::Rheology
+    }
+    fn phi_limit(&self) -> f64 {
+        1.0
+    }
+    fn response(&self, s: &LocalState) -> Response {
+        let p = s.pressure.max(0.0);
+        let i = s.shear_rate * self.material.d / (p / self.material.rho_s).sqrt();
+        let mu = if i.is_finite() { MU_S + (MU_2 - MU_S) * i / (I0 + i) } else { MU_2 };
+        Response {
+            pressure: p,
+            shear_viscosity: mu * p / s.shear_rate.max(1e-6),
+            ..Response::default()
+        }
+    }
+    fn algebraic_theta(&self, _: f64, _: f64) -> Option<f64> {
+        None
+    }
+    fn parameters(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+}
+
+/// Max error of u at cell centres against the exact profile, relative to u(h):
+/// over the whole layer, and over its lower half (away from the free surface).
+fn bagnold_error(n: usize) -> (f64, f64) {
+    let closure = MuIFixture {
+        material: Material { e: 0.9, mu: 0.5, d: 1.0, rho_s: 1.0 },
+    };
+    let (phi, h, g, theta) = (0.6, 20.0, 1.0, 25f64.to_radians());
+    let mass = phi * h;
+    let col = Column {
+        closure: &closure,
+        dm: vec![mass / n as f64; n],
+        g_normal: g * theta.cos(),
+        g_tangential: g * theta.sin(),
+        bottom: WallBc { velocity: 0.0, slip: SlipBc::NoSlip, energy: EnergyBc::Adiabatic },
+        top: TopBc::FreeSurface,
+        gap: None,
+        phi_rheology: Some(phi),
+    };
+    let mut x = col.initial_guess();
+    let info = solve_steady(&col, &mut x, 1.0, &SteadyParams::default(), &mut |_| {}).unwrap();
+    assert!(info.residual < 1e-9);
+    let mut prof = Profile::default();
+    col.profile(&x, &mut prof);
+    let i_theta = I0 * (theta.tan() - MU_S) / (MU_2 - theta.tan());
+    let exact = |z: f64| 2.0 / 3.0 * i_theta * (phi * g * theta.cos()).sqrt() * (h.powf(1.5) - (h - z).powf(1.5));
+    let scale = exact(h);
+    let err = |i: usize| (prof.u[i] - exact(prof.z[i])).abs() / scale;
+    ((0..n).map(err).fold(0.0, f64::max), (0..n / 2).map(err).fold(0.0, f64::max))
+}
+
+#[test]
+fn mu_i_chute_converges_to_bagnold_at_the_scheme_order() {
+    let errs: Vec<(f64, f64)> = [25, 50, 100, 200].iter().map(|&n| bagnold_error(n)).collect();
+    // Spec acceptance: within 1 % of the exact profile at 200 cells (measured 1.6e-5).
+    assert!(errs[3].0 < 1e-4, "{errs:?}");
+    for w in errs.windows(2) {
+        let whole = (w[0].0 / w[1].0).log2();
+        let lower = (w[0].1 / w[1].1).log2();
+        eprintln!("max error {:.3e} -> {:.3e}: order {whole:.3} (whole layer), {lower:.3} (lower half)", w[0].0, w[1].0);
+        // The scheme is second order (two-point fluxes, midpoint integration of γ̇ between
+        // centres); the exact γ̇ ∝ √(h − z) has an unbounded derivative at the free surface,
+        // so the midpoint error near z = h sums to O(Δz^{3/2}) there (Σ Δz³ f'' with
+        // f'' ∝ (h − z)^{−3/2}); away from it the order is 2.
+        assert!(whole > 1.45, "whole-layer order {whole} below the 3/2 of a √ singularity");
+        assert!(lower > 1.9, "lower-half order {lower} below the design order 2");
+    }
+}
