@@ -15,9 +15,15 @@ pub struct CompareArgs {
 }
 
 pub fn run(a: RunArgs) -> anyhow::Result<()> {
-    anyhow::bail!("{}: the continuum solver is not built yet", a.case.display())
+    anyhow::bail!(
+        "{}: the continuum solver is not built yet",
+        a.case.display()
+    )
 }
 
 pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
-    anyhow::bail!("{}: the continuum solver is not built yet", a.case.display())
+    anyhow::bail!(
+        "{}: the continuum solver is not built yet",
+        a.case.display()
+    )
 }

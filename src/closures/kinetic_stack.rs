@@ -1,1 +1,213 @@
-//! (in progress)
+//! The kinetic-theory closure stack: g0 once, then the families (the role of
+//! OpenFOAM's `kineticTheoryModel.C`). Garzó–Dufty 1999 coefficients with a
+//! pluggable g0, effective restitution, stress-ratio correction, dissipation
+//! length and frictional stress.
+
+use super::dissipation_length::DissipationLength;
+use super::frictional::FrictionalModel;
+use super::garzo_dufty::{self, Coefficients, GdOptions};
+use super::radial::RadialModel;
+use super::restitution::{RestitutionModel, Scope};
+use super::stress_ratio::{self, StressRatioModel};
+use super::{Closure, ClosureKind, LocalState, Material, Response};
+use std::f64::consts::PI;
+
+/// A kinetic-theory closure assembled from its parts.
+#[derive(Clone, Debug)]
+pub struct KineticStack {
+    pub name: String,
+    pub material: Material,
+    pub radial: RadialModel,
+    pub gd: GdOptions,
+    pub restitution: RestitutionModel,
+    pub stress_ratio: StressRatioModel,
+    pub dissipation_length: DissipationLength,
+    pub frictional: FrictionalModel,
+}
+
+/// The GD99 coefficients a stack needs at one φ: those of the stresses (normal
+/// e, or e_eff when its scope is everywhere) and those of the dissipation.
+#[derive(Clone, Copy, Debug)]
+pub struct StackCoefficients {
+    pub stress: Coefficients,
+    pub dissipation: Coefficients,
+    pub dg0: f64,
+    pub e_stress: f64,
+    pub e_dissipation: f64,
+}
+
+impl KineticStack {
+    /// Coefficients at solids fraction φ.
+    pub fn coefficients(&self, phi: f64) -> StackCoefficients {
+        let Material { e, mu, .. } = self.material;
+        let (g0, dg0) = self.radial.eval(phi);
+        let e_eff = self.restitution.effective(e, mu);
+        let e_stress = match self.restitution.scope() {
+            Scope::Everywhere => e_eff,
+            Scope::Dissipation => e,
+        };
+        let stress = garzo_dufty::coefficients(phi, e_stress, g0, dg0, self.gd);
+        let dissipation = if e_eff == e_stress {
+            stress
+        } else {
+            garzo_dufty::coefficients(phi, e_eff, g0, dg0, self.gd)
+        };
+        StackCoefficients {
+            stress,
+            dissipation,
+            dg0,
+            e_stress,
+            e_dissipation: e_eff,
+        }
+    }
+
+    /// Steady homogeneous simple shear of the *base* theory (GD99 with this g0
+    /// and restitution; no stress-ratio correction, dissipation length or
+    /// friction): (Θ/(γ̇d)², τ/p) in closed form. Its τ/p is η_KT,SS of seed 000.
+    pub fn base_simple_shear(&self, phi: f64) -> (f64, f64) {
+        let c = self.coefficients(phi);
+        garzo_dufty::simple_shear_closed_form(
+            phi,
+            c.stress.p_star,
+            c.stress.eta_star,
+            c.dissipation.zeta_star,
+        )
+    }
+
+    fn phi_c(&self) -> f64 {
+        self.radial.phi_limit()
+    }
+}
+
+impl Closure for KineticStack {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn material(&self) -> &Material {
+        &self.material
+    }
+
+    fn kind(&self) -> ClosureKind {
+        match self.stress_ratio {
+            StressRatioModel::ChialvoSundaresan2013 { .. } => ClosureKind::AlgebraicTemperature,
+            _ => ClosureKind::KineticTheory,
+        }
+    }
+
+    fn phi_limit(&self) -> f64 {
+        self.phi_c()
+    }
+
+    fn response(&self, s: &LocalState) -> Response {
+        let Material { mu, d, rho_s, .. } = self.material;
+        let (phi, theta) = (s.phi, s.theta.max(0.0));
+        let c = self.coefficients(phi);
+        let k = c.stress;
+        let e = c.e_stress;
+
+        // closures.md §2: p = ρ_s φ Θ p*, ∂p*/∂φ = 2(1 + e)(χ + φχ′).
+        let pressure = rho_s * phi * theta * k.p_star;
+        let dp_dphi = rho_s * theta * (k.p_star + phi * 2.0 * (1.0 + e) * (k.g0 + phi * c.dg0));
+        let eta0 = garzo_dufty::eta0(rho_s, d, theta);
+        let kappa0 = 3.75 * eta0;
+        let mut shear_viscosity = eta0 * k.eta_star;
+        // Γ = (3/2) ρ_s φ Θ (ν0 ζ* + ζ_U ∇·u), ν0 with the dissipation length in place of d.
+        let g = phi * k.g0;
+        let l_over_d = self.dissipation_length.ratio(g, s.shear_rate, theta, d);
+        let diss = &c.dissipation;
+        let mut dissipation = 1.5
+            * rho_s
+            * phi
+            * theta
+            * (garzo_dufty::nu0(phi, d, theta) * diss.zeta_star / l_over_d + diss.zeta_u * s.div_u);
+
+        let inertial = |p: f64| {
+            if p > 0.0 {
+                s.shear_rate * d / (p / rho_s).sqrt()
+            } else {
+                f64::INFINITY
+            }
+        };
+        match self.stress_ratio {
+            StressRatioModel::None => {}
+            StressRatioModel::Seed { eta_s, alpha2, i0 } => {
+                // Seed 000: δ = η(I)/η_KT,SS scales τ and Γ alike (δ1 = δ2).
+                let eta_kt = self.base_simple_shear(phi).1;
+                let delta = stress_ratio::seed_eta(inertial(pressure), eta_s, alpha2, i0) / eta_kt;
+                shear_viscosity *= delta;
+                dissipation *= delta;
+            }
+            StressRatioModel::ChialvoSundaresan2013 {
+                eta_s,
+                i0,
+                alpha,
+                psi_exponent,
+                ..
+            } => {
+                // CS 2013: τ/p from the blend; K = (144/(5√π)) φ² ζ* (= (12/√π) φ G (1 − e²)
+                // at c* = 0), K′ the same with e_eff, H = φ p*, J_CS = (5√π/96) η*.
+                let k_of = |z: f64| 144.0 / (5.0 * PI.sqrt()) * phi * phi * z;
+                let (kk, kk_eff) = (k_of(k.zeta_star), k_of(diss.zeta_star));
+                let h = phi * k.p_star;
+                let j_cs = 5.0 * PI.sqrt() / 96.0 * k.eta_star;
+                let psi = stress_ratio::cs_psi(e, mu, psi_exponent);
+                let beta = if kk_eff > 0.0 {
+                    phi * psi * j_cs * (kk / (kk_eff * h)).sqrt()
+                } else {
+                    0.0
+                };
+                let i_hat = inertial(pressure) / phi;
+                if i_hat.is_finite() && s.shear_rate > 0.0 {
+                    let ratio = stress_ratio::cs_stress_ratio(i_hat, beta, eta_s, alpha, i0);
+                    shear_viscosity = ratio * pressure / s.shear_rate;
+                }
+            }
+        }
+
+        let f = self.frictional.stress(phi, s.shear_rate, theta, d);
+        Response {
+            pressure: pressure + f.pressure,
+            dp_dphi: dp_dphi + f.dp_dphi,
+            shear_viscosity: shear_viscosity + f.viscosity,
+            frictional_viscosity: f.viscosity,
+            bulk_viscosity: eta0 * k.gamma_star,
+            conductivity: kappa0 * k.kappa_star,
+            conductivity_phi: if phi > 0.0 {
+                kappa0 * theta * k.mu_star / phi
+            } else {
+                0.0
+            },
+            dissipation,
+            g0: k.g0,
+            e_dissipation: c.e_dissipation,
+        }
+    }
+
+    fn algebraic_theta(&self, phi: f64, shear_rate: f64) -> Option<f64> {
+        match self.stress_ratio {
+            StressRatioModel::ChialvoSundaresan2013 { alpha1, .. } => {
+                // Θ = max(Θ_dil, Θ_dense): Θ_dil = (J_CS/K′)(dγ̇)² is the base theory's
+                // steady temperature with e_eff in the dissipation (CS 2013 eq. 24).
+                let scale = (self.material.d * shear_rate).powi(2);
+                let dil = self.base_simple_shear(phi).0;
+                let dense = stress_ratio::cs_theta_dense_star(phi, self.phi_c(), alpha1);
+                Some(dil.max(dense) * scale)
+            }
+            _ => None,
+        }
+    }
+
+    fn parameters(&self) -> serde_json::Value {
+        serde_json::json!({
+            "kind": "kinetic-theory",
+            "material": self.material,
+            "radial": self.radial,
+            "kinetic": self.gd,
+            "restitution": self.restitution,
+            "stress_ratio": self.stress_ratio,
+            "dissipation_length": self.dissipation_length,
+            "frictional": self.frictional,
+        })
+    }
+}

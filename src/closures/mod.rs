@@ -25,7 +25,7 @@ pub mod simple_shear;
 pub mod spec;
 pub mod stress_ratio;
 
-
+pub use spec::{load_closure, ClosureFile};
 
 use serde::{Deserialize, Serialize};
 
@@ -76,6 +76,9 @@ pub struct Response {
     pub dp_dphi: f64,
     /// Shear viscosity μ_s [Pa s] (includes stress-ratio corrections and friction).
     pub shear_viscosity: f64,
+    /// The part of `shear_viscosity` from enduring frictional contacts [Pa s]:
+    /// its work τ_f:∇u is dissipated directly and is not a source of Θ (as in MFIX).
+    pub frictional_viscosity: f64,
     /// Bulk viscosity μ_b [Pa s].
     pub bulk_viscosity: f64,
     /// Thermal conductivity κ [kg/(m s)] multiplying ∇Θ in q.
@@ -122,4 +125,9 @@ pub trait Closure: Send + Sync {
     fn algebraic_theta(&self, phi: f64, shear_rate: f64) -> Option<f64>;
     /// The parameters, for provenance records in output files.
     fn parameters(&self) -> serde_json::Value;
+    /// Dilatancy law φ(I) of a [`ClosureKind::Rheology`] closure; `None` when the
+    /// closure is incompressible or not a rheology.
+    fn dilatancy_phi(&self, _inertial_number: f64) -> Option<f64> {
+        None
+    }
 }

@@ -1,1 +1,113 @@
-//! (in progress)
+//! Effective restitution: how friction's extra dissipation enters a theory of
+//! smooth spheres (closures.md §4, seed 000).
+
+use serde::{Deserialize, Serialize};
+
+/// Where the effective restitution replaces e.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scope {
+    /// Only in the dissipation Γ (ζ*, ζ_U): friction adds dissipation, the
+    /// stresses keep the normal e (seed 000; Chialvo & Sundaresan 2013, eq. 26).
+    #[default]
+    Dissipation,
+    /// In every coefficient.
+    Everywhere,
+}
+
+/// Effective-restitution models. Selected as `[restitution] model = "..."`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum RestitutionModel {
+    /// e_eff = e.
+    Constant,
+    /// e_eff = e − a μ exp(−b μ), the seed-000 fit f(μ) = 1.5 μ e^(−3μ)
+    /// (a = 1.5, b = 3 by default; Chialvo & Sundaresan, Phys. Fluids 25, 070603, 2013).
+    Friction {
+        #[serde(default = "default_a")]
+        a: f64,
+        #[serde(default = "default_b")]
+        b: f64,
+        #[serde(default)]
+        scope: Scope,
+    },
+}
+
+fn default_a() -> f64 {
+    1.5
+}
+fn default_b() -> f64 {
+    3.0
+}
+
+/// Smallest effective restitution allowed: e_eff ≤ 0 has no meaning, and the
+/// seed fit reaches it only for e < f(μ), far outside its calibration range.
+pub const E_EFF_MIN: f64 = 1e-3;
+
+impl RestitutionModel {
+    /// The effective restitution for normal restitution `e` and friction `mu`.
+    pub fn effective(&self, e: f64, mu: f64) -> f64 {
+        match *self {
+            RestitutionModel::Constant => e,
+            RestitutionModel::Friction { a, b, .. } => {
+                (e - a * mu * (-b * mu).exp()).max(E_EFF_MIN)
+            }
+        }
+    }
+
+    /// Where the effective value is used.
+    pub fn scope(&self) -> Scope {
+        match *self {
+            RestitutionModel::Constant => Scope::Everywhere,
+            RestitutionModel::Friction { scope, .. } => scope,
+        }
+    }
+}
+
+/// e_eff inferred from a dilute-regime DEM temperature (seed 000):
+/// Θ = 2J(γ̇d)²/(15(1 − e²)) ⇒ e_eff = √(1 − 2J(γ̇d)²/(15Θ)), with `j` the
+/// Jenkins–Berzi J of the normal restitution and `theta_star` = Θ/(γ̇d)².
+/// `None` when the temperature is too low for any e_eff ≥ 0.
+pub fn effective_from_dilute_temperature(j: f64, theta_star: f64) -> Option<f64> {
+    let x = 1.0 - 2.0 * j / (15.0 * theta_star);
+    (x >= 0.0).then(|| x.sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn seed_fit_values() {
+        let m = RestitutionModel::Friction {
+            a: 1.5,
+            b: 3.0,
+            scope: Scope::Dissipation,
+        };
+        // f(0) = 0: frictionless particles keep e.
+        assert_eq!(m.effective(0.9, 0.0), 0.9);
+        // f(μ) = 1.5 μ e^(−3μ) has its maximum at μ = 1/3: f = 0.5/e = 0.18394.
+        let fmax = 0.5 * (-1.0f64).exp();
+        assert_relative_eq!(
+            m.effective(0.9, 1.0 / 3.0),
+            0.9 - fmax,
+            max_relative = 1e-14
+        );
+        assert!(m.effective(0.9, 0.3) > m.effective(0.9, 1.0 / 3.0));
+        assert!(m.effective(0.9, 0.4) > m.effective(0.9, 1.0 / 3.0));
+    }
+
+    #[test]
+    fn dilute_inversion_round_trips() {
+        // Θ* = 2J/(15(1 − e²)) inverted gives e back (seed 000, slide "Effective restitution").
+        let (j, e) = (1.75662, 0.8);
+        let theta = 2.0 * j / (15.0 * (1.0 - e * e));
+        assert_relative_eq!(
+            effective_from_dilute_temperature(j, theta).unwrap(),
+            e,
+            max_relative = 1e-12
+        );
+        assert!(effective_from_dilute_temperature(j, 0.01).is_none());
+    }
+}

@@ -1,1 +1,4 @@
-//! Output writers (CSV, JSON, VTK, plots).
+//! Output writers: figures, ParaView collections (VTK writers live beside them).
+
+pub mod plot;
+pub mod pvd;
