@@ -124,11 +124,11 @@ impl Mesh {
         })
     }
 
-    /// The degenerate 2D grid of a 1D column: one planar cell of unit width in x
-    /// (periodic in x), the given faces in z.
-    pub fn column(z: Axis) -> Self {
+    /// The degenerate 2D grid of a 1D column: one planar cell of the given width
+    /// in x (periodic in x; the width only sets the picture), the given faces in z.
+    pub fn column(z: Axis, width: f64) -> Self {
         let x = Axis {
-            faces: vec![0.0, 1.0],
+            faces: vec![0.0, width],
         };
         let n = z.cells();
         Self {

@@ -2,3 +2,4 @@
 
 pub mod plot;
 pub mod pvd;
+pub mod vtk_grid;
