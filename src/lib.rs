@@ -10,6 +10,7 @@
 //! - [`cli`]: the command-line front end used by the `granflow` binary.
 
 pub mod cli;
+pub mod cases;
 pub mod closures;
 pub mod dem;
 pub mod fv;

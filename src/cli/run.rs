@@ -1,29 +1,159 @@
-//! `granflow run` and `granflow compare`: placeholder until the FV solver (issue 4) lands.
+//! `granflow run CASE.toml [--set key=value ...] [--out DIR]` and
+//! `granflow compare CASE.toml --closure A --closure B ... --out DIR`.
+
+use crate::cases::output::ProfileTable;
+use crate::cases::runner::{run_case, RunOptions, RunOutcome};
+use crate::io::plot::{write_figure, Panel, Series};
+use crate::provenance::Provenance;
 use clap::Args;
-use std::path::PathBuf;
+use std::io::Write;
+use std::path::{Path, PathBuf};
 
 #[derive(Debug, Args)]
 pub struct RunArgs {
     /// Case file (TOML).
     pub case: PathBuf,
+    /// Override a case-file key (dotted, value parsed as TOML), e.g. `--set chute.angle_deg=24`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Output folder (default: runs/<case file name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
 pub struct CompareArgs {
     /// Case file (TOML).
     pub case: PathBuf,
+    /// Closure files to run the case with (give at least one).
+    #[arg(long = "closure", value_name = "FILE", required = true)]
+    pub closures: Vec<PathBuf>,
+    /// Override a case-file key for every run.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Output folder: one sub-folder per closure, plus compare.csv and compare.svg/.png.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+fn default_out(case: &Path) -> PathBuf {
+    let stem = case.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "case".into());
+    Path::new("runs").join(stem)
 }
 
 pub fn run(a: RunArgs) -> anyhow::Result<()> {
-    anyhow::bail!(
-        "{}: the continuum solver is not built yet",
-        a.case.display()
-    )
+    let out = a.out.clone().unwrap_or_else(|| default_out(&a.case));
+    let outcome = run_case(
+        &a.case,
+        &RunOptions {
+            out: out.clone(),
+            sets: a.sets,
+            closure: None,
+            progress: true,
+        },
+    )?;
+    report(&outcome, &out);
+    match outcome.failure {
+        None => Ok(()),
+        Some(f) => anyhow::bail!("{f} (last state written to {})", out.display()),
+    }
+}
+
+fn report(o: &RunOutcome, out: &Path) {
+    let s = &o.summary;
+    eprintln!(
+        "{} / {}: {} after {} iterations, scaled residual {:.2e}, {:.3} s; mass balance error {:.1e}; wrote {}",
+        o.case,
+        o.closure,
+        s["status"].as_str().unwrap_or("?"),
+        s["iterations"],
+        s["final_residual"].as_f64().unwrap_or(f64::NAN),
+        s["wall_time_s"].as_f64().unwrap_or(f64::NAN),
+        s["mass_balance"]["relative_error"].as_f64().unwrap_or(f64::NAN),
+        out.display()
+    );
 }
 
 pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
-    anyhow::bail!(
-        "{}: the continuum solver is not built yet",
-        a.case.display()
-    )
+    std::fs::create_dir_all(&a.out)?;
+    let mut done: Vec<(String, ProfileTable)> = Vec::new();
+    let mut statuses = Vec::new();
+    for (k, closure) in a.closures.iter().enumerate() {
+        let stem = closure.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| format!("closure-{k}"));
+        let out = a.out.join(&stem);
+        let outcome = run_case(
+            &a.case,
+            &RunOptions {
+                out: out.clone(),
+                sets: a.sets.clone(),
+                closure: Some(closure.clone()),
+                progress: true,
+            },
+        )?;
+        report(&outcome, &out);
+        statuses.push(serde_json::json!({
+            "closure_file": closure,
+            "closure": outcome.closure,
+            "status": outcome.summary["status"],
+            "message": outcome.failure,
+            "iterations": outcome.summary["iterations"],
+            "final_residual": outcome.summary["final_residual"],
+            "wall_time_s": outcome.summary["wall_time_s"],
+        }));
+        if outcome.failure.is_none() {
+            done.push((outcome.closure, outcome.table));
+        }
+    }
+    let provenance = Provenance::now();
+    let mut f = std::io::BufWriter::new(std::fs::File::create(a.out.join("compare.csv"))?);
+    writeln!(f, "# {} {}", provenance.program, provenance.command.join(" "))?;
+    writeln!(f, "closure,z,phi,u,theta,p,tau,I,mu_eff")?;
+    for (name, t) in &done {
+        for i in 0..t.z.len() {
+            writeln!(
+                f,
+                "\"{name}\",{:.8e},{:.8e},{:.8e},{:.8e},{:.8e},{:.8e},{:.8e},{:.8e}",
+                t.z[i], t.phi[i], t.u[i], t.theta[i], t.p[i], t.tau[i], t.inertial[i], t.mu_eff[i]
+            )?;
+        }
+    }
+    f.flush()?;
+    std::fs::write(
+        a.out.join("compare.json"),
+        serde_json::to_string_pretty(&serde_json::json!({ "case": a.case, "runs": statuses, "provenance": provenance }))?,
+    )?;
+    let panel = |title: &str, x_label: &str, pick: fn(&ProfileTable) -> &Vec<f64>| Panel {
+        title: title.to_owned(),
+        x_label: x_label.to_owned(),
+        y_label: "z [m]".to_owned(),
+        series: done.iter().map(|(n, t)| Series { label: n.clone(), x: pick(t).clone(), y: t.z.clone() }).collect(),
+        log_y: false,
+    };
+    let panels = [
+        panel("velocity", "u [m/s]", |t| &t.u),
+        panel("solids fraction", "φ", |t| &t.phi),
+        panel("granular temperature", "Θ [m²/s²]", |t| &t.theta),
+        panel("effective friction", "τ/p", |t| &t.mu_eff),
+    ];
+    if !done.is_empty() {
+        let title = format!("{}: profiles by closure", a.case.display());
+        for ext in ["svg", "png"] {
+            write_figure(&a.out.join(format!("compare.{ext}")), &title, &panels)?;
+        }
+    }
+    let failed: Vec<String> = statuses
+        .iter()
+        .filter(|s| s["message"].is_string())
+        .map(|s| format!("{}: {}", s["closure"].as_str().unwrap_or("?"), s["message"].as_str().unwrap_or("")))
+        .collect();
+    eprintln!(
+        "compare: {} of {} closures reached a steady state; wrote {}",
+        done.len(),
+        a.closures.len(),
+        a.out.display()
+    );
+    for f in &failed {
+        eprintln!("  no steady state — {f}");
+    }
+    Ok(())
 }

@@ -322,7 +322,12 @@ impl Column<'_> {
             }
             match kind {
                 ClosureKind::Rheology => {
-                    let phi0 = self.phi_rheology.unwrap_or(p.phi[i]);
+                    // Fixed φ (incompressible), or the dilatancy law φ(I) at the cell's I.
+                    let phi0 = self.phi_rheology.unwrap_or_else(|| {
+                        let m = self.closure.material();
+                        let inertial = p.shear_rate[i] * m.d / (p.p[i].max(f64::MIN_POSITIVE) / m.rho_s).sqrt();
+                        self.closure.dilatancy_phi(inertial).unwrap_or(p.phi[i]).min(self.phi_max())
+                    });
                     res.r[rf] = p.phi[i] - phi0;
                     res.scale[rf] = 1.0;
                 }

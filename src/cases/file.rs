@@ -1,0 +1,262 @@
+//! Case files (TOML): the set-up of a continuum run, with `--set key=value`
+//! overrides and range checks that name the file, the key and the range.
+
+use crate::fv::boundary::{EnergyBc, SlipBc, WallBc};
+use crate::input::{check_range, parse_toml, InputError};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A case file. Exactly one of `chute` / `couette` is given.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseFile {
+    /// Case name (used in outputs).
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Closure file, relative to this case file (or to the working directory).
+    pub closure: PathBuf,
+    /// Keys of the closure file to replace (same layout as the closure file).
+    #[serde(default)]
+    pub closure_overrides: toml::Table,
+    pub chute: Option<ChuteSpec>,
+    pub couette: Option<CouetteSpec>,
+    pub grid: GridSpec,
+    #[serde(default)]
+    pub solver: SolverSpec,
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+/// A fully developed layer on an inclined bumpy base with a free surface.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChuteSpec {
+    /// Inclination θ [degrees].
+    pub angle_deg: f64,
+    /// Gravity magnitude g [m/s²].
+    pub gravity: f64,
+    /// Held-up solids mass per unit base area, ρ_s ∫φ dz [kg/m²].
+    pub mass_per_area: f64,
+    /// Base condition (its velocity is the base speed, normally 0).
+    pub base: WallBc,
+    /// Solids fraction of an incompressible rheology (default: the closure file's).
+    pub rheology_phi: Option<f64>,
+}
+
+/// Plane Couette cell: walls at z = 0 and z = gap moving at −U and +U.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CouetteSpec {
+    /// Wall gap H [m].
+    pub gap: f64,
+    /// Wall speed U [m/s] (bottom −U, top +U: shear rate 2U/H).
+    pub wall_speed: f64,
+    /// Solids mass per unit wall area [kg/m²] (mean φ = m/(ρ_s H)).
+    pub mass_per_area: f64,
+    /// Gravity normal to the walls, towards the bottom wall [m/s²] (0: none).
+    pub gravity: f64,
+    /// Tangential-momentum condition of both walls.
+    pub slip: SlipBc,
+    /// Energy condition of both walls.
+    pub energy: EnergyBc,
+    /// Solids fraction of an incompressible rheology (default: the closure file's).
+    pub rheology_phi: Option<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridSpec {
+    /// Number of cells across the layer.
+    pub cells: usize,
+    /// Ratio of successive cell masses, bottom to top (1 = uniform).
+    #[serde(default = "one")]
+    pub stretching: f64,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSpec {
+    /// Scaled steady residual tolerance (see fv::solver).
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f64,
+    #[serde(default = "default_max_iterations")]
+    pub max_iterations: usize,
+    /// First pseudo-time step as a fraction of the case's time scale
+    /// (√(d/g) on a chute, 1/γ̇ in a Couette cell).
+    #[serde(default = "default_dt_fraction")]
+    pub dt_fraction: f64,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Write a VTK snapshot every this many accepted iterations (0: first and last only).
+    #[serde(default)]
+    pub snapshot_every: usize,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn default_tolerance() -> f64 {
+    1e-9
+}
+fn default_max_iterations() -> usize {
+    400
+}
+fn default_dt_fraction() -> f64 {
+    0.1
+}
+
+impl Default for SolverSpec {
+    fn default() -> Self {
+        Self {
+            tolerance: default_tolerance(),
+            max_iterations: default_max_iterations(),
+            dt_fraction: default_dt_fraction(),
+        }
+    }
+}
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self { snapshot_every: 0 }
+    }
+}
+
+/// Parse `value` as a TOML value; a bare word that is not TOML is a string.
+fn parse_value(value: &str) -> toml::Value {
+    match toml::from_str::<toml::Table>(&format!("v = {value}")) {
+        Ok(mut t) => t.remove("v").unwrap_or_else(|| toml::Value::String(value.to_owned())),
+        Err(_) => toml::Value::String(value.to_owned()),
+    }
+}
+
+/// Set the dotted `key` of `table` to `value`, creating tables on the way.
+pub fn set_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), String> {
+    let mut parts: Vec<&str> = key.split('.').collect();
+    let last = parts.pop().filter(|s| !s.is_empty()).ok_or_else(|| format!("empty key in `{key}`"))?;
+    let mut t = table;
+    for p in parts {
+        let entry = t.entry(p.to_owned()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = entry.as_table_mut().ok_or_else(|| format!("`{p}` in `{key}` is not a table"))?;
+    }
+    t.insert(last.to_owned(), value);
+    Ok(())
+}
+
+/// Apply `KEY=VALUE` overrides to a parsed TOML table.
+pub fn apply_overrides(path: &Path, table: &mut toml::Table, sets: &[String]) -> Result<(), InputError> {
+    for s in sets {
+        let (key, value) = s.split_once('=').ok_or_else(|| InputError::Parse {
+            path: path.to_owned(),
+            message: format!("--set `{s}`: expected KEY=VALUE"),
+        })?;
+        set_dotted(table, key.trim(), parse_value(value.trim())).map_err(|message| InputError::Parse {
+            path: path.to_owned(),
+            message: format!("--set `{s}`: {message}"),
+        })?;
+    }
+    Ok(())
+}
+
+impl CaseFile {
+    /// Read a case file, apply `--set` overrides, validate.
+    pub fn load(path: &Path, sets: &[String]) -> Result<Self, InputError> {
+        let text = std::fs::read_to_string(path).map_err(|source| InputError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        let mut table: toml::Table = parse_toml(path, &text)?;
+        apply_overrides(path, &mut table, sets)?;
+        let text = toml::to_string(&table).map_err(|e| InputError::Parse {
+            path: path.to_owned(),
+            message: e.to_string(),
+        })?;
+        let case: CaseFile = parse_toml(path, &text)?;
+        case.validate(path)?;
+        Ok(case)
+    }
+
+    fn validate(&self, path: &Path) -> Result<(), InputError> {
+        let inf = f64::INFINITY;
+        match (&self.chute, &self.couette) {
+            (Some(c), None) => {
+                check_range(path, "chute.angle_deg", c.angle_deg, 0.0, true, 90.0, true)?;
+                check_range(path, "chute.gravity", c.gravity, 0.0, true, inf, true)?;
+                check_range(path, "chute.mass_per_area", c.mass_per_area, 0.0, true, inf, true)?;
+                check_wall(path, "chute.base", &c.base)?;
+                if let Some(p) = c.rheology_phi {
+                    check_range(path, "chute.rheology_phi", p, 0.0, true, 1.0, true)?;
+                }
+            }
+            (None, Some(c)) => {
+                check_range(path, "couette.gap", c.gap, 0.0, true, inf, true)?;
+                check_range(path, "couette.wall_speed", c.wall_speed, 0.0, true, inf, true)?;
+                check_range(path, "couette.mass_per_area", c.mass_per_area, 0.0, true, inf, true)?;
+                check_range(path, "couette.gravity", c.gravity, 0.0, false, inf, true)?;
+                check_wall(
+                    path,
+                    "couette",
+                    &WallBc {
+                        velocity: 0.0,
+                        slip: c.slip,
+                        energy: c.energy,
+                    },
+                )?;
+                if let Some(p) = c.rheology_phi {
+                    check_range(path, "couette.rheology_phi", p, 0.0, true, 1.0, true)?;
+                }
+            }
+            _ => {
+                return Err(InputError::Parse {
+                    path: path.to_owned(),
+                    message: "give exactly one of the tables [chute] and [couette]".to_owned(),
+                })
+            }
+        }
+        check_range(path, "grid.cells", self.grid.cells as f64, 2.0, false, 1e6, false)?;
+        check_range(path, "grid.stretching", self.grid.stretching, 0.0, true, inf, true)?;
+        check_range(path, "solver.tolerance", self.solver.tolerance, 0.0, true, 1.0, true)?;
+        check_range(path, "solver.max_iterations", self.solver.max_iterations as f64, 1.0, false, 1e7, false)?;
+        check_range(path, "solver.dt_fraction", self.solver.dt_fraction, 0.0, true, inf, true)?;
+        Ok(())
+    }
+
+    /// The closure file: relative to the case file's folder if it exists there,
+    /// else as given (relative to the working directory, e.g. the repository root).
+    pub fn closure_path(&self, case_path: &Path) -> PathBuf {
+        let beside = case_path.parent().unwrap_or(Path::new(".")).join(&self.closure);
+        if beside.exists() {
+            beside
+        } else {
+            self.closure.clone()
+        }
+    }
+}
+
+fn check_wall(path: &Path, key: &str, w: &WallBc) -> Result<(), InputError> {
+    check_range(path, &format!("{key}.velocity"), w.velocity, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+    if let SlipBc::JohnsonJackson { specularity } = w.slip {
+        check_range(path, &format!("{key}.slip.specularity"), specularity, 0.0, false, 1.0, false)?;
+    }
+    if let EnergyBc::JohnsonJackson { wall_restitution } = w.energy {
+        check_range(path, &format!("{key}.energy.wall_restitution"), wall_restitution, 0.0, false, 1.0, false)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dotted_overrides_parse_toml_values_and_bare_words() {
+        let mut t: toml::Table = toml::from_str("[chute]\nangle_deg = 25.0\n").unwrap();
+        apply_overrides(Path::new("c.toml"), &mut t, &["chute.angle_deg=27.5".into(), "chute.base.slip.model=no-slip".into()]).unwrap();
+        assert_eq!(t["chute"]["angle_deg"].as_float(), Some(27.5));
+        assert_eq!(t["chute"]["base"]["slip"]["model"].as_str(), Some("no-slip"));
+        assert!(apply_overrides(Path::new("c.toml"), &mut t, &["novalue".into()]).is_err());
+    }
+}
