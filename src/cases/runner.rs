@@ -139,6 +139,19 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
         _ => unreachable!("CaseFile::load checks that one set-up is given"),
     };
     check_walls(&col, case_path, wall_key)?;
+    if col.confined() && col.phi_rheology.is_some() {
+        // Σ Δm/(ρ_s φ) = H holds or fails whatever the top pressure is.
+        return Err(InputError::Range {
+            path: case_path.to_owned(),
+            key: "couette.rheology_phi".to_owned(),
+            value: format!("{}", col.phi_rheology.unwrap_or(0.0)),
+            allowed: format!(
+                "closure `{}` is an incompressible rheology: between fixed walls its pressure is undetermined; use a dilatancy law φ(I)",
+                closure.name()
+            ),
+        }
+        .into());
+    }
     let params = SteadyParams {
         tolerance: case.solver.tolerance,
         max_iterations: case.solver.max_iterations,

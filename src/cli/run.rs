@@ -81,7 +81,7 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
     for (k, closure) in a.closures.iter().enumerate() {
         let stem = closure.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| format!("closure-{k}"));
         let out = a.out.join(&stem);
-        let outcome = run_case(
+        let outcome = match run_case(
             &a.case,
             &RunOptions {
                 out: out.clone(),
@@ -89,7 +89,16 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
                 closure: Some(closure.clone()),
                 progress: true,
             },
-        )?;
+        ) {
+            Ok(o) => o,
+            Err(e) => {
+                // A closure that cannot run this case (e.g. a rheology on a Johnson–Jackson
+                // wall) is reported and skipped; the others still run.
+                eprintln!("{}: cannot run with {}: {e:#}", a.case.display(), closure.display());
+                statuses.push(serde_json::json!({ "closure_file": closure, "status": "error", "message": format!("{e:#}") }));
+                continue;
+            }
+        };
         report(&outcome, &out);
         statuses.push(serde_json::json!({
             "closure_file": closure,
@@ -144,7 +153,7 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
     let failed: Vec<String> = statuses
         .iter()
         .filter(|s| s["message"].is_string())
-        .map(|s| format!("{}: {}", s["closure"].as_str().unwrap_or("?"), s["message"].as_str().unwrap_or("")))
+        .map(|s| format!("{}: {}", s["closure"].as_str().or(s["closure_file"].as_str()).unwrap_or(""), s["message"].as_str().unwrap_or("")))
         .collect();
     eprintln!(
         "compare: {} of {} closures reached a steady state; wrote {}",

@@ -407,7 +407,8 @@ impl Column<'_> {
                 x[VARS * i + F] = phi;
                 z += dz;
             }
-            x[VARS * n] = (p_mean - 0.5 * self.g_normal * self.total_mass()).max(0.0);
+            // Hydrostatics put the mean pressure at mid-gap; keep the top pressure positive.
+            x[VARS * n] = (p_mean - 0.5 * self.g_normal * self.total_mass()).max(0.1 * p_mean);
             return x;
         }
         // Free surface: τ/p = g_t/g_n on every face (exact for the steady layer).

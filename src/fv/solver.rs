@@ -107,6 +107,8 @@ const FD_REL: f64 = 1.5e-8;
 /// Fraction of the distance to a bound a Newton step may cover (interior-point
 /// "fraction to the boundary" rule), so φ and Θ stay strictly admissible.
 const TO_BOUNDARY: f64 = 0.9;
+/// Smallest growth of Δt after an iteration that lowered the residual.
+const MIN_GROWTH: f64 = 1.5;
 /// A step whose residual grows by more than this factor is rejected and Δt cut.
 const REJECT_GROWTH: f64 = 20.0;
 
@@ -222,7 +224,10 @@ pub fn solve_steady(
         }
         x.copy_from_slice(&trial);
         time += dt;
-        dt *= (norm / new_norm).clamp(0.5, params.dt_growth);
+        // SER, with a minimum growth while the residual falls: a slowly decaying physical
+        // transient would otherwise hold Δt (and the iteration count) at its pace.
+        let ratio = norm / new_norm;
+        dt *= if ratio >= 1.0 { ratio.clamp(MIN_GROWTH, params.dt_growth) } else { ratio.max(0.5) };
         norm = new_norm;
         history.push(norm);
         observe(&Progress {
@@ -282,6 +287,8 @@ fn jacobian(col: &Column<'_>, x: &[f64], x_old: &[f64], dt: f64, w: &mut Work) {
         },
     );
     w.jac.clear();
+    // Pressure scale for the top-pressure step (taken before the profile is overwritten).
+    let p_ref = w.profile.p.iter().fold(0.0f64, |a, &b| a.max(b.abs())).max(f64::MIN_POSITIVE);
     // Typical magnitude of each variable, so a zero entry still gets a sensible step.
     let mut typical = [0.0f64; VARS];
     for i in 0..n {
@@ -334,7 +341,7 @@ fn jacobian(col: &Column<'_>, x: &[f64], x_old: &[f64], dt: f64, w: &mut Work) {
         let k = VARS * n;
         // Dense column of the top pressure.
         w.xp.copy_from_slice(x);
-        let h = FD_REL * x[k].abs().max(1e-30);
+        let h = FD_REL * x[k].abs().max(p_ref);
         w.xp[k] = x[k] + h;
         col.residual(
             &w.xp,
