@@ -15,7 +15,7 @@
 //! Convergence: the scaled residual ‖R‖ = max_i |R_i|/S_i, where S_i is the sum
 //! of the magnitudes of the terms of row i, falls below `tolerance`.
 
-use crate::fv::column::{Column, Profile, Residual, F, T, VARS};
+use crate::fv::column::{Column, Profile, Residual, F, PHI_FLOOR, T, VARS};
 use crate::fv::linear::{Assembly, LinearError};
 
 /// Parameters of the steady solve.
@@ -107,6 +107,10 @@ const FD_REL: f64 = 1.5e-8;
 /// Fraction of the distance to a bound a Newton step may cover (interior-point
 /// "fraction to the boundary" rule), so φ and Θ stay strictly admissible.
 const TO_BOUNDARY: f64 = 0.9;
+/// Relative distance below which a variable counts as sitting on its bound.
+const AT_BOUND: f64 = 1e-9;
+/// Accepted iterations over which a residual that no longer falls counts as stagnated.
+const STAGNATION_WINDOW: usize = 40;
 /// Smallest growth of Δt after an iteration that lowered the residual.
 const MIN_GROWTH: f64 = 1.5;
 /// A step whose residual grows by more than this factor is rejected and Δt cut.
@@ -230,6 +234,20 @@ pub fn solve_steady(
         dt *= if ratio >= 1.0 { ratio.clamp(MIN_GROWTH, params.dt_growth) } else { ratio.max(0.5) };
         norm = new_norm;
         history.push(norm);
+        // Stagnation: no progress over a window (a bound holds the state, or a limit cycle).
+        if history.len() > STAGNATION_WINDOW {
+            let past = history[history.len() - 1 - STAGNATION_WINDOW];
+            if norm > 0.999 * past && norm > params.tolerance {
+                observe(&Progress { iteration, residual: norm, pseudo_time: time, state: x });
+                return Err(SteadyError::NoConvergence {
+                    iterations: iteration,
+                    residual: norm,
+                    tolerance: params.tolerance,
+                    diagnosis: format!("the residual stagnated over {STAGNATION_WINDOW} iterations; {}", diagnose(col, x)),
+                    history,
+                });
+            }
+        }
         observe(&Progress {
             iteration,
             residual: norm,
@@ -259,10 +277,12 @@ fn step_limit(col: &Column<'_>, x: &[f64], d: &[f64]) -> f64 {
     let hi = col.phi_max();
     let mut alpha = 1.0f64;
     for i in 0..col.cells() {
+        // A component already held at its bound by the clamp does not limit the step
+        // (it would freeze the iteration at α = 0); the clamp keeps it there instead.
         let (f, df) = (x[VARS * i + F], d[VARS * i + F]);
-        if df > 0.0 {
+        if df > 0.0 && hi - f > AT_BOUND * hi {
             alpha = alpha.min(TO_BOUNDARY * (hi - f) / df);
-        } else if df < 0.0 {
+        } else if df < 0.0 && f > PHI_FLOOR * (1.0 + AT_BOUND) {
             alpha = alpha.min(TO_BOUNDARY * f / -df);
         }
         let (t, dtheta) = (x[VARS * i + T], d[VARS * i + T]);

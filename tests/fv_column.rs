@@ -1,0 +1,137 @@
+//! The column solver with the shipped closure stacks: the Couette cell against
+//! the homogeneous simple-shear solution, robustness near φ_c, mass conservation.
+
+use granflow::closures::{load_closure, simple_shear, Closure};
+use granflow::fv::boundary::{EnergyBc, SlipBc, TopBc, WallBc};
+use granflow::fv::column::{Column, Profile, F, T, U, VARS};
+use granflow::fv::solver::{solve_steady, SteadyParams};
+use std::path::Path;
+
+fn closure(name: &str) -> Box<dyn Closure> {
+    load_closure(&Path::new(env!("CARGO_MANIFEST_DIR")).join("closures").join(name)).unwrap()
+}
+
+fn couette<'a>(c: &'a dyn Closure, phi: f64, n: usize, slip: SlipBc, energy: EnergyBc) -> Column<'a> {
+    let (h, u) = (20.0, 1.0);
+    let wall = |velocity| WallBc { velocity, slip, energy };
+    Column {
+        closure: c,
+        dm: vec![c.material().rho_s * phi * h / n as f64; n],
+        g_normal: 0.0,
+        g_tangential: 0.0,
+        bottom: wall(-u),
+        top: TopBc::Wall(wall(u)),
+        gap: Some(h),
+        phi_rheology: None,
+    }
+}
+
+#[test]
+fn adiabatic_couette_reproduces_homogeneous_shear_from_a_perturbed_start() {
+    // The algebraic-Θ Chialvo–Sundaresan 2013 stack is started from the homogeneous state
+    // itself: from the perturbed start its pseudo-time iteration stagnates (open issue,
+    // validation/fv/README.md), so for it this checks that the state is a discrete solution.
+    for (name, perturb) in [
+        ("garzo-dufty.toml", true),
+        ("garzo-dufty-c0.toml", true),
+        ("jenkins-berzi.toml", true),
+        ("chialvo-sundaresan.toml", true),
+        ("chialvo-sundaresan-2013.toml", false),
+    ] {
+        let c = closure(name);
+        let phi = 0.3;
+        let col = couette(c.as_ref(), phi, 40, SlipBc::NoSlip, EnergyBc::Adiabatic);
+        let mut x = col.initial_guess();
+        // Perturb u, Θ and φ away from the homogeneous state (φ keeps its mean through the gap row).
+        for i in (0..40).filter(|_| perturb) {
+            let s = (0.3 * i as f64).sin();
+            x[VARS * i + U] += 0.2 * s;
+            x[VARS * i + T] *= 1.0 + 0.3 * s;
+            x[VARS * i + F] *= 1.0 + 0.05 * s;
+        }
+        let params = SteadyParams {
+            tolerance: 1e-12,
+            ..SteadyParams::default()
+        };
+        let info = solve_steady(&col, &mut x, 1.0, &params, &mut |_| {}).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let mut p = Profile::default();
+        col.profile(&x, &mut p);
+        // Exact: with no-slip walls and zero wall heat flux the homogeneous state solves the
+        // column equations, so it must match the closure library's 0D solution (closures.md §3).
+        let gamma = 0.1;
+        let s = simple_shear::at_phi(c.as_ref(), phi, gamma).unwrap();
+        let scale = (gamma * c.material().d).powi(2);
+        let stress = c.material().rho_s * scale;
+        for i in 0..40 {
+            approx::assert_relative_eq!(p.phi[i], phi, max_relative = 1e-8);
+            approx::assert_relative_eq!(p.theta[i], s.theta_star.unwrap() * scale, max_relative = 1e-7);
+            approx::assert_relative_eq!(p.p[i], s.p_star * stress, max_relative = 1e-7);
+            approx::assert_relative_eq!(p.tau[i], s.tau_star * stress, max_relative = 1e-7);
+        }
+        eprintln!("{name}: {} iterations, residual {:.2e}", info.iterations, info.residual);
+    }
+}
+
+#[test]
+fn closure_driving_phi_to_phi_c_does_not_blow_up() {
+    // A Couette cell filled to within 0.1 % of the modified-g0 φ_c, with Johnson–Jackson walls
+    // that remove energy: the closure pushes the layer towards jamming. The solver must end in a
+    // finite, admissible state (φ < φ_c everywhere), converged or with a clean error.
+    let c = closure("chialvo-sundaresan.toml");
+    let phi_c = c.phi_limit();
+    for (phi, energy) in [
+        (0.999 * phi_c, EnergyBc::JohnsonJackson { wall_restitution: 0.5 }),
+        (0.9999 * phi_c, EnergyBc::Adiabatic),
+    ] {
+        let col = couette(c.as_ref(), phi, 30, SlipBc::JohnsonJackson { specularity: 0.5 }, energy);
+        let mut x = col.initial_guess();
+        let result = solve_steady(&col, &mut x, 1.0, &SteadyParams::default(), &mut |_| {});
+        assert!(x.iter().all(|v| v.is_finite()), "non-finite state: {result:?}");
+        for i in 0..30 {
+            assert!(x[VARS * i + F] < phi_c && x[VARS * i + F] > 0.0);
+            assert!(x[VARS * i + T] > 0.0);
+        }
+        if let Err(e) = &result {
+            // The message names the bound it ran into (here the jamming limit).
+            assert!(e.to_string().contains("φ"), "{e}");
+        }
+        eprintln!("φ = {phi}: {:?}", result.map(|i| i.iterations).map_err(|e| e.to_string()));
+    }
+}
+
+#[test]
+fn chute_column_conserves_mass_to_round_off() {
+    // The mass coordinate holds Δm_i fixed; Σ ρ_s φ_i Δz_i must return the held-up mass to
+    // round-off after a solve that moves φ from its initial guess.
+    let c = closure("garzo-dufty.toml");
+    let n = 60;
+    let m = 10.0;
+    let theta = 15f64.to_radians();
+    let col = Column {
+        closure: c.as_ref(),
+        dm: vec![m / n as f64; n],
+        g_normal: theta.cos(),
+        g_tangential: theta.sin(),
+        bottom: WallBc {
+            velocity: 0.0,
+            slip: SlipBc::JohnsonJackson { specularity: 0.5 },
+            energy: EnergyBc::JohnsonJackson { wall_restitution: 0.9 },
+        },
+        top: TopBc::FreeSurface,
+        gap: None,
+        phi_rheology: None,
+    };
+    let mut x = col.initial_guess();
+    let x0 = x.clone();
+    let info = solve_steady(&col, &mut x, 1.0, &SteadyParams::default(), &mut |_| {}).unwrap();
+    assert!(info.residual < 1e-9);
+    assert!((0..n).any(|i| (x[VARS * i + F] - x0[VARS * i + F]).abs() > 1e-3), "φ did not move");
+    let mut p = Profile::default();
+    col.profile(&x, &mut p);
+    let mass: f64 = (0..n).map(|i| p.phi[i] * p.dz[i]).sum::<f64>() * c.material().rho_s;
+    assert!((mass - m).abs() / m < 1e-14, "mass {mass}");
+    // Steady momentum: τ/p = tan θ on every interior face (shear balance over normal balance).
+    for j in 1..n {
+        approx::assert_relative_eq!(p.tau_face[j] / p.p_face[j], theta.tan(), max_relative = 1e-6);
+    }
+}
