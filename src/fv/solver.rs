@@ -111,8 +111,6 @@ const TO_BOUNDARY: f64 = 0.9;
 const AT_BOUND: f64 = 1e-9;
 /// Accepted iterations over which a residual that no longer falls counts as stagnated.
 const STAGNATION_WINDOW: usize = 100;
-/// Residual ratio (old/new) down to which Δt is held rather than cut.
-const HOLD_RATIO: f64 = 0.9;
 /// Smallest growth of Δt after an iteration that lowered the residual.
 const MIN_GROWTH: f64 = 1.5;
 /// A step whose residual grows by more than this factor is rejected and Δt cut.
@@ -233,13 +231,7 @@ pub fn solve_steady(
         // SER, with a minimum growth while the residual falls: a slowly decaying physical
         // transient would otherwise hold Δt (and the iteration count) at its pace.
         let ratio = norm / new_norm;
-        dt *= if ratio >= 1.0 {
-            ratio.clamp(MIN_GROWTH, params.dt_growth)
-        } else if ratio >= HOLD_RATIO {
-            1.0 // a mild rise (a physical transient passing through) keeps Δt
-        } else {
-            ratio.max(0.5)
-        };
+        dt *= if ratio >= 1.0 { ratio.clamp(MIN_GROWTH, params.dt_growth) } else { ratio.max(0.5) };
         norm = new_norm;
         history.push(norm);
         // Stagnation: no progress over a window (a bound holds the state, or a limit cycle).
