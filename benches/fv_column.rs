@@ -8,6 +8,7 @@ use granflow::cases::file::CaseFile;
 use granflow::cases::{chute, shear_cell};
 use granflow::closures::load_closure;
 use granflow::fv::solver::{solve_steady, SteadyParams};
+use granflow::io::plot::{write_figure, Panel, Series};
 use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
@@ -16,8 +17,13 @@ fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let cases = ["cases/chute/mu-i-bagnold.toml", "cases/chute/garzo-dufty.toml", "cases/chute/chialvo-sundaresan.toml", "cases/shear-cell/couette-gravity.toml"];
     let mut csv = String::from("case,cells,iterations,median_seconds,status\n");
+    let mut series = Vec::new();
     println!("{:<40} {:>6} {:>6} {:>12}", "case", "cells", "iters", "median [s]");
     for case_path in cases {
+        let mut curve = Series {
+            label: case_path.trim_start_matches("cases/").trim_end_matches(".toml").to_owned(),
+            ..Series::default()
+        };
         for cells in [50, 100, 200, 400, 800, 1600] {
             let path = root.join(case_path);
             let case = CaseFile::load(&path, &[format!("grid.cells={cells}")]).unwrap();
@@ -53,8 +59,21 @@ fn main() {
             times.sort_by(f64::total_cmp);
             println!("{:<40} {:>6} {:>6} {:>12.4e} {status}", case_path, cells, iterations, times[2]);
             csv += &format!("{case_path},{cells},{iterations},{:.6e},{status}\n", times[2]);
+            if status == "steady" {
+                curve.x.push(cells as f64);
+                curve.y.push(times[2]);
+            }
         }
+        series.push(curve);
     }
+    let panel = Panel {
+        title: "steady column solve".into(),
+        x_label: "cells".into(),
+        y_label: "median solve time [s]".into(),
+        series,
+        log_y: true,
+    };
+    write_figure(&root.join("validation/fv/bench.svg"), "granflow fv column benchmark", &[panel]).unwrap();
     let out = root.join("validation/fv/bench.csv");
     std::fs::File::create(&out).and_then(|mut f| f.write_all(csv.as_bytes())).unwrap();
     println!("wrote {}", out.display());

@@ -1,60 +1,31 @@
 //! The μ(I) chute: the column solver against the exact Bagnold profile
 //! (spec continuum.md "Chute"), with the observed order under grid refinement.
 
-use granflow::closures::{Closure, ClosureKind, LocalState, Material, Response};
+use granflow::closures::load_closure;
 use granflow::fv::boundary::{EnergyBc, SlipBc, TopBc, WallBc};
 use granflow::fv::column::{Column, Profile};
 use granflow::fv::solver::{solve_steady, SteadyParams};
+use std::path::Path;
 
-/// Test fixture until the library's μ(I) closure is merged: τ = μ(I) p,
-/// μ(I) = μ_s + (μ_2 − μ_s)/(I0/I + 1) (closures.md §4), glass beads.
-struct MuIFixture {
-    material: Material,
-}
-const MU_S: f64 = 0.381_863_058_6; // tan 20.9°
-const MU_2: f64 = 0.643_468_497_1; // tan 32.76°
+/// closures/mu-i-glass-beads.toml (Jop, Forterre & Pouliquen 2005): μ_s = tan 20.9°,
+/// μ_2 = tan 32.76°, I0 = 0.279, d = 0.53 mm, ρ_s = 2450 kg/m³.
+const MU_S: f64 = 0.38186;
+const MU_2: f64 = 0.64347;
 const I0: f64 = 0.279;
-impl Closure for MuIFixture {
-    fn name(&self) -> &str {
-        "mu-i fixture"
-    }
-    fn material(&self) -> &Material {
-        &self.material
-    }
-    fn kind(&self) -> ClosureKind {
-        ClosureKind::Rheology
-    }
-    fn phi_limit(&self) -> f64 {
-        1.0
-    }
-    fn response(&self, s: &LocalState) -> Response {
-        let p = s.pressure.max(0.0);
-        let i = s.shear_rate * self.material.d / (p / self.material.rho_s).sqrt();
-        let mu = if i.is_finite() { MU_S + (MU_2 - MU_S) * i / (I0 + i) } else { MU_2 };
-        Response {
-            pressure: p,
-            shear_viscosity: mu * p / s.shear_rate.max(1e-6),
-            ..Response::default()
-        }
-    }
-    fn algebraic_theta(&self, _: f64, _: f64) -> Option<f64> {
-        None
-    }
-    fn parameters(&self) -> serde_json::Value {
-        serde_json::Value::Null
-    }
-}
 
 /// Max error of u at cell centres against the exact profile, relative to u(h):
 /// over the whole layer, and over its lower half (away from the free surface).
 fn bagnold_error(n: usize) -> (f64, f64) {
-    let closure = MuIFixture {
-        material: Material { e: 0.9, mu: 0.5, d: 1.0, rho_s: 1.0 },
-    };
-    let (phi, h, g, theta) = (0.6, 20.0, 1.0, 25f64.to_radians());
-    let mass = phi * h;
+    let closure = load_closure(&Path::new(env!("CARGO_MANIFEST_DIR")).join("closures/mu-i-glass-beads.toml")).unwrap();
+    let d = closure.material().d;
+    // The layer is statically determinate (τ = tanθ·p on every face), so the initial guess,
+    // which inverts μ(I) face by face and integrates γ̇, is already the discrete solution;
+    // the solver only confirms it (scaled residual below tolerance). Newton from a poor
+    // μ(I) start is not robust yet (validation/fv/README.md).
+    let (phi, h, g, theta) = (0.6, 20.0 * d, 9.81, 25f64.to_radians());
+    let mass = closure.material().rho_s * phi * h;
     let col = Column {
-        closure: &closure,
+        closure: closure.as_ref(),
         dm: vec![mass / n as f64; n],
         g_normal: g * theta.cos(),
         g_tangential: g * theta.sin(),
@@ -65,11 +36,11 @@ fn bagnold_error(n: usize) -> (f64, f64) {
     };
     let mut x = col.initial_guess();
     let info = solve_steady(&col, &mut x, 1.0, &SteadyParams::default(), &mut |_| {}).unwrap();
-    assert!(info.residual < 1e-9);
+    assert!(info.residual < 1e-9, "{info:?}");
     let mut prof = Profile::default();
     col.profile(&x, &mut prof);
     let i_theta = I0 * (theta.tan() - MU_S) / (MU_2 - theta.tan());
-    let exact = |z: f64| 2.0 / 3.0 * i_theta * (phi * g * theta.cos()).sqrt() * (h.powf(1.5) - (h - z).powf(1.5));
+    let exact = |z: f64| 2.0 / 3.0 * i_theta / d * (phi * g * theta.cos()).sqrt() * (h.powf(1.5) - (h - z).powf(1.5));
     let scale = exact(h);
     let err = |i: usize| (prof.u[i] - exact(prof.z[i])).abs() / scale;
     ((0..n).map(err).fold(0.0, f64::max), (0..n / 2).map(err).fold(0.0, f64::max))
