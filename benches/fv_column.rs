@@ -15,13 +15,24 @@ use std::time::Instant;
 
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let cases = ["cases/chute/mu-i-bagnold.toml", "cases/chute/garzo-dufty.toml", "cases/chute/chialvo-sundaresan.toml", "cases/shear-cell/couette-gravity.toml"];
+    let cases = [
+        "cases/chute/mu-i-bagnold.toml",
+        "cases/chute/garzo-dufty.toml",
+        "cases/chute/chialvo-sundaresan.toml",
+        "cases/shear-cell/couette-gravity.toml",
+    ];
     let mut csv = String::from("case,cells,iterations,median_seconds,status\n");
     let mut series = Vec::new();
-    println!("{:<40} {:>6} {:>6} {:>12}", "case", "cells", "iters", "median [s]");
+    println!(
+        "{:<40} {:>6} {:>6} {:>12}",
+        "case", "cells", "iters", "median [s]"
+    );
     for case_path in cases {
         let mut curve = Series {
-            label: case_path.trim_start_matches("cases/").trim_end_matches(".toml").to_owned(),
+            label: case_path
+                .trim_start_matches("cases/")
+                .trim_end_matches(".toml")
+                .to_owned(),
             ..Series::default()
         };
         for cells in [50, 100, 200, 400, 800, 1600] {
@@ -29,10 +40,17 @@ fn main() {
             let case = CaseFile::load(&path, &[format!("grid.cells={cells}")]).unwrap();
             let closure = load_closure(&case.closure_path(&path)).unwrap();
             let c = closure.as_ref();
-            let rheology_phi = (c.kind() == granflow::closures::ClosureKind::Rheology).then_some(0.6);
+            let rheology_phi =
+                (c.kind() == granflow::closures::ClosureKind::Rheology).then_some(0.6);
             let (col, dt) = match (&case.chute, &case.couette) {
-                (Some(s), _) => (chute::column(s, &case.grid, c, rheology_phi), chute::time_scale(s, c)),
-                (_, Some(s)) => (shear_cell::column(s, &case.grid, c, rheology_phi), shear_cell::time_scale(s)),
+                (Some(s), _) => (
+                    chute::column(s, &case.grid, c, rheology_phi),
+                    chute::time_scale(s, c),
+                ),
+                (_, Some(s)) => (
+                    shear_cell::column(s, &case.grid, c, rheology_phi),
+                    shear_cell::time_scale(s),
+                ),
                 _ => unreachable!(),
             };
             let params = SteadyParams {
@@ -57,8 +75,14 @@ fn main() {
                 times.push(t.elapsed().as_secs_f64());
             }
             times.sort_by(f64::total_cmp);
-            println!("{:<40} {:>6} {:>6} {:>12.4e} {status}", case_path, cells, iterations, times[2]);
-            csv += &format!("{case_path},{cells},{iterations},{:.6e},{status}\n", times[2]);
+            println!(
+                "{:<40} {:>6} {:>6} {:>12.4e} {status}",
+                case_path, cells, iterations, times[2]
+            );
+            csv += &format!(
+                "{case_path},{cells},{iterations},{:.6e},{status}\n",
+                times[2]
+            );
             if status == "steady" {
                 curve.x.push(cells as f64);
                 curve.y.push(times[2]);
@@ -73,8 +97,15 @@ fn main() {
         series,
         log_y: true,
     };
-    write_figure(&root.join("validation/fv/bench.svg"), "granflow fv column benchmark", &[panel]).unwrap();
+    write_figure(
+        &root.join("validation/fv/bench.svg"),
+        "granflow fv column benchmark",
+        &[panel],
+    )
+    .unwrap();
     let out = root.join("validation/fv/bench.csv");
-    std::fs::File::create(&out).and_then(|mut f| f.write_all(csv.as_bytes())).unwrap();
+    std::fs::File::create(&out)
+        .and_then(|mut f| f.write_all(csv.as_bytes()))
+        .unwrap();
     println!("wrote {}", out.display());
 }

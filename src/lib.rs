@@ -9,8 +9,8 @@
 //! - [`fv`]: the finite-volume solver for mass, momentum and granular temperature.
 //! - [`cli`]: the command-line front end used by the `granflow` binary.
 
-pub mod cli;
 pub mod cases;
+pub mod cli;
 pub mod closures;
 pub mod dem;
 pub mod fv;

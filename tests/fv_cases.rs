@@ -22,7 +22,11 @@ fn opts(out: &Path, sets: &[&str]) -> RunOptions {
 #[test]
 fn mu_i_chute_case_writes_the_bagnold_profile() {
     let dir = tempfile::tempdir().unwrap();
-    let outcome = run_case(&repo("cases/chute/mu-i-bagnold.toml"), &opts(dir.path(), &[])).unwrap();
+    let outcome = run_case(
+        &repo("cases/chute/mu-i-bagnold.toml"),
+        &opts(dir.path(), &[]),
+    )
+    .unwrap();
     assert!(outcome.failure.is_none());
     // Read profile.csv back and compare with the exact profile of the case
     // (θ = 25°, φ = 0.6, h = 20 d, d = 0.53 mm, g = 9.81; μ(I) glass beads, I_θ from
@@ -38,30 +42,62 @@ fn mu_i_chute_case_writes_the_bagnold_profile() {
     let th = 25f64.to_radians();
     let i_theta = i0 * (th.tan() - mu_s) / (mu_2 - th.tan());
     let (phi, g, d, h): (f64, f64, f64, f64) = (0.6, 9.81, 5.3e-4, 20.0 * 5.3e-4);
-    let exact = |z: f64| 2.0 / 3.0 * (i_theta / d) * (phi * g * th.cos()).sqrt() * (h.powf(1.5) - (h - z).powf(1.5));
-    let err = rows.iter().map(|r| (r[2] - exact(r[0])).abs()).fold(0.0, f64::max) / exact(h);
+    let exact = |z: f64| {
+        2.0 / 3.0 * (i_theta / d) * (phi * g * th.cos()).sqrt() * (h.powf(1.5) - (h - z).powf(1.5))
+    };
+    let err = rows
+        .iter()
+        .map(|r| (r[2] - exact(r[0])).abs())
+        .fold(0.0, f64::max)
+        / exact(h);
     assert!(err < 0.01, "max error {err}");
     // Effective friction is tan θ everywhere in a steady layer (shear over normal balance).
     for r in &rows {
         approx::assert_relative_eq!(r[7], th.tan(), max_relative = 1e-6);
     }
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
     assert_eq!(summary["status"], "steady");
-    assert!(summary["checks"]["bagnold"]["max_relative_error"].as_f64().unwrap() < 0.01);
-    assert!(summary["mass_balance"]["relative_error"].as_f64().unwrap().abs() < 1e-14);
-    assert!(summary["provenance"]["program"].as_str().unwrap().starts_with("granflow"));
+    assert!(
+        summary["checks"]["bagnold"]["max_relative_error"]
+            .as_f64()
+            .unwrap()
+            < 0.01
+    );
+    assert!(
+        summary["mass_balance"]["relative_error"]
+            .as_f64()
+            .unwrap()
+            .abs()
+            < 1e-14
+    );
+    assert!(summary["provenance"]["program"]
+        .as_str()
+        .unwrap()
+        .starts_with("granflow"));
 }
 
 #[test]
 fn vtk_series_reads_back() {
     let dir = tempfile::tempdir().unwrap();
-    run_case(&repo("cases/shear-cell/couette-gravity.toml"), &opts(dir.path(), &["output.snapshot_every=5"])).unwrap();
+    run_case(
+        &repo("cases/shear-cell/couette-gravity.toml"),
+        &opts(dir.path(), &["output.snapshot_every=5"]),
+    )
+    .unwrap();
     let pvd = std::fs::read_to_string(dir.path().join("fields.pvd")).unwrap();
-    let files: Vec<&str> = pvd.split("file=\"").skip(1).map(|s| s.split('"').next().unwrap()).collect();
+    let files: Vec<&str> = pvd
+        .split("file=\"")
+        .skip(1)
+        .map(|s| s.split('"').next().unwrap())
+        .collect();
     assert!(files.len() >= 3, "{pvd}");
     for f in files {
         let vtk = Vtk::import(dir.path().join(f)).unwrap();
-        let DataSet::RectilinearGrid { pieces, .. } = vtk.data else { panic!("{f}: not a rectilinear grid") };
+        let DataSet::RectilinearGrid { pieces, .. } = vtk.data else {
+            panic!("{f}: not a rectilinear grid")
+        };
         let piece = pieces[0].load_piece_data(None).unwrap();
         let names: Vec<String> = piece
             .data
@@ -87,15 +123,35 @@ fn bad_case_files_give_one_line_errors() {
     for entry in std::fs::read_dir(repo("tests/fv_cases/bad")).unwrap() {
         let path = entry.unwrap().path();
         let text = std::fs::read_to_string(&path).unwrap();
-        let expect = text.lines().next().unwrap().trim_start_matches("# expect:").trim().to_owned();
-        let err = run_case(&path, &opts(dir.path(), &[])).unwrap_err().to_string();
+        let expect = text
+            .lines()
+            .next()
+            .unwrap()
+            .trim_start_matches("# expect:")
+            .trim()
+            .to_owned();
+        let err = run_case(&path, &opts(dir.path(), &[]))
+            .unwrap_err()
+            .to_string();
         assert!(!err.contains('\n'), "{err}");
-        assert!(err.contains(path.file_name().unwrap().to_str().unwrap()), "{err}");
-        assert!(err.contains(&expect), "{}: `{err}` lacks `{expect}`", path.display());
+        assert!(
+            err.contains(path.file_name().unwrap().to_str().unwrap()),
+            "{err}"
+        );
+        assert!(
+            err.contains(&expect),
+            "{}: `{err}` lacks `{expect}`",
+            path.display()
+        );
         n += 1;
     }
     assert!(n >= 5);
     // A --set override of an unknown key is caught the same way.
-    let err = run_case(&repo("cases/chute/mu-i-bagnold.toml"), &opts(dir.path(), &["chute.angel_deg=3"])).unwrap_err().to_string();
+    let err = run_case(
+        &repo("cases/chute/mu-i-bagnold.toml"),
+        &opts(dir.path(), &["chute.angel_deg=3"]),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(err.contains("angel_deg"), "{err}");
 }

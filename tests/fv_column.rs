@@ -8,12 +8,27 @@ use granflow::fv::solver::{solve_steady, SteadyParams};
 use std::path::Path;
 
 fn closure(name: &str) -> Box<dyn Closure> {
-    load_closure(&Path::new(env!("CARGO_MANIFEST_DIR")).join("closures").join(name)).unwrap()
+    load_closure(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("closures")
+            .join(name),
+    )
+    .unwrap()
 }
 
-fn couette<'a>(c: &'a dyn Closure, phi: f64, n: usize, slip: SlipBc, energy: EnergyBc) -> Column<'a> {
+fn couette<'a>(
+    c: &'a dyn Closure,
+    phi: f64,
+    n: usize,
+    slip: SlipBc,
+    energy: EnergyBc,
+) -> Column<'a> {
     let (h, u) = (20.0, 1.0);
-    let wall = |velocity| WallBc { velocity, slip, energy };
+    let wall = |velocity| WallBc {
+        velocity,
+        slip,
+        energy,
+    };
     Column {
         closure: c,
         dm: vec![c.material().rho_s * phi * h / n as f64; n],
@@ -53,7 +68,8 @@ fn adiabatic_couette_reproduces_homogeneous_shear_from_a_perturbed_start() {
             tolerance: 1e-12,
             ..SteadyParams::default()
         };
-        let info = solve_steady(&col, &mut x, 1.0, &params, &mut |_| {}).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let info = solve_steady(&col, &mut x, 1.0, &params, &mut |_| {})
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
         let mut p = Profile::default();
         col.profile(&x, &mut p);
         // Exact: with no-slip walls and zero wall heat flux the homogeneous state solves the
@@ -64,11 +80,18 @@ fn adiabatic_couette_reproduces_homogeneous_shear_from_a_perturbed_start() {
         let stress = c.material().rho_s * scale;
         for i in 0..40 {
             approx::assert_relative_eq!(p.phi[i], phi, max_relative = 1e-8);
-            approx::assert_relative_eq!(p.theta[i], s.theta_star.unwrap() * scale, max_relative = 1e-7);
+            approx::assert_relative_eq!(
+                p.theta[i],
+                s.theta_star.unwrap() * scale,
+                max_relative = 1e-7
+            );
             approx::assert_relative_eq!(p.p[i], s.p_star * stress, max_relative = 1e-7);
             approx::assert_relative_eq!(p.tau[i], s.tau_star * stress, max_relative = 1e-7);
         }
-        eprintln!("{name}: {} iterations, residual {:.2e}", info.iterations, info.residual);
+        eprintln!(
+            "{name}: {} iterations, residual {:.2e}",
+            info.iterations, info.residual
+        );
     }
 }
 
@@ -80,13 +103,27 @@ fn closure_driving_phi_to_phi_c_does_not_blow_up() {
     let c = closure("chialvo-sundaresan.toml");
     let phi_c = c.phi_limit();
     for (phi, energy) in [
-        (0.999 * phi_c, EnergyBc::JohnsonJackson { wall_restitution: 0.5 }),
+        (
+            0.999 * phi_c,
+            EnergyBc::JohnsonJackson {
+                wall_restitution: 0.5,
+            },
+        ),
         (0.9999 * phi_c, EnergyBc::Adiabatic),
     ] {
-        let col = couette(c.as_ref(), phi, 30, SlipBc::JohnsonJackson { specularity: 0.5 }, energy);
+        let col = couette(
+            c.as_ref(),
+            phi,
+            30,
+            SlipBc::JohnsonJackson { specularity: 0.5 },
+            energy,
+        );
         let mut x = col.initial_guess();
         let result = solve_steady(&col, &mut x, 1.0, &SteadyParams::default(), &mut |_| {});
-        assert!(x.iter().all(|v| v.is_finite()), "non-finite state: {result:?}");
+        assert!(
+            x.iter().all(|v| v.is_finite()),
+            "non-finite state: {result:?}"
+        );
         for i in 0..30 {
             assert!(x[VARS * i + F] < phi_c && x[VARS * i + F] > 0.0);
             assert!(x[VARS * i + T] > 0.0);
@@ -95,7 +132,10 @@ fn closure_driving_phi_to_phi_c_does_not_blow_up() {
             // The message names the bound it ran into (here the jamming limit).
             assert!(e.to_string().contains("φ"), "{e}");
         }
-        eprintln!("φ = {phi}: {:?}", result.map(|i| i.iterations).map_err(|e| e.to_string()));
+        eprintln!(
+            "φ = {phi}: {:?}",
+            result.map(|i| i.iterations).map_err(|e| e.to_string())
+        );
     }
 }
 
@@ -115,7 +155,9 @@ fn chute_column_conserves_mass_to_round_off() {
         bottom: WallBc {
             velocity: 0.0,
             slip: SlipBc::JohnsonJackson { specularity: 0.5 },
-            energy: EnergyBc::JohnsonJackson { wall_restitution: 0.9 },
+            energy: EnergyBc::JohnsonJackson {
+                wall_restitution: 0.9,
+            },
         },
         top: TopBc::FreeSurface,
         gap: None,
@@ -125,13 +167,20 @@ fn chute_column_conserves_mass_to_round_off() {
     let x0 = x.clone();
     let info = solve_steady(&col, &mut x, 1.0, &SteadyParams::default(), &mut |_| {}).unwrap();
     assert!(info.residual < 1e-9);
-    assert!((0..n).any(|i| (x[VARS * i + F] - x0[VARS * i + F]).abs() > 1e-3), "φ did not move");
+    assert!(
+        (0..n).any(|i| (x[VARS * i + F] - x0[VARS * i + F]).abs() > 1e-3),
+        "φ did not move"
+    );
     let mut p = Profile::default();
     col.profile(&x, &mut p);
     let mass: f64 = (0..n).map(|i| p.phi[i] * p.dz[i]).sum::<f64>() * c.material().rho_s;
     assert!((mass - m).abs() / m < 1e-14, "mass {mass}");
     // Steady momentum: τ/p = tan θ on every interior face (shear balance over normal balance).
     for j in 1..n {
-        approx::assert_relative_eq!(p.tau_face[j] / p.p_face[j], theta.tan(), max_relative = 1e-6);
+        approx::assert_relative_eq!(
+            p.tau_face[j] / p.p_face[j],
+            theta.tan(),
+            max_relative = 1e-6
+        );
     }
 }

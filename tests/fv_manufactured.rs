@@ -30,7 +30,9 @@ fn source(x: f64, z: f64, m: i32, v: [f64; 2]) -> f64 {
     let fx = |x: f64| x.powi(m) * (v[0] * psi(x, z) - gamma(x, z) * psi_x(x, z));
     let fz = |z: f64| v[1] * psi(x, z) - gamma(x, z) * psi_z(x, z);
     let e = 1e-3;
-    let d = |f: &dyn Fn(f64) -> f64, s: f64| (f(s - 2.0 * e) - 8.0 * f(s - e) + 8.0 * f(s + e) - f(s + 2.0 * e)) / (12.0 * e);
+    let d = |f: &dyn Fn(f64) -> f64, s: f64| {
+        (f(s - 2.0 * e) - 8.0 * f(s - e) + 8.0 * f(s + e) - f(s + 2.0 * e)) / (12.0 * e)
+    };
     d(&fx, x) / x.powi(m) + d(&fz, z)
 }
 
@@ -42,7 +44,11 @@ fn error(n: usize, geometry: Geometry, v: [f64; 2], scheme: Convection) -> f64 {
         geometry,
     )
     .unwrap();
-    let m = if geometry == Geometry::Axisymmetric { 1 } else { 0 };
+    let m = if geometry == Geometry::Axisymmetric {
+        1
+    } else {
+        0
+    };
     let (nx, nz) = (mesh.nx(), mesh.nz());
     let mut diff = vec![0.0; nx * nz];
     let mut src = vec![0.0; nx * nz];
@@ -88,7 +94,10 @@ fn error(n: usize, geometry: Geometry, v: [f64; 2], scheme: Convection) -> f64 {
     for _ in 0..200 {
         let (a, b) = assemble(&mesh, &t, &TimeTerm::Steady, &sol);
         let next = a.solve(&b).unwrap();
-        let change = next.iter().zip(&sol).fold(0.0f64, |c, (a, b)| c.max((a - b).abs()));
+        let change = next
+            .iter()
+            .zip(&sol)
+            .fold(0.0f64, |c, (a, b)| c.max((a - b).abs()));
         sol = next;
         if change < 1e-13 {
             break;
@@ -106,7 +115,10 @@ fn error(n: usize, geometry: Geometry, v: [f64; 2], scheme: Convection) -> f64 {
 }
 
 fn orders(geometry: Geometry, v: [f64; 2], scheme: Convection) -> Vec<f64> {
-    let e: Vec<f64> = [16, 32, 64].iter().map(|&n| error(n, geometry, v, scheme)).collect();
+    let e: Vec<f64> = [16, 32, 64]
+        .iter()
+        .map(|&n| error(n, geometry, v, scheme))
+        .collect();
     let o: Vec<f64> = e.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
     eprintln!("{geometry:?} v={v:?} {scheme:?}: errors {e:?}, orders {o:?}");
     o
@@ -129,7 +141,10 @@ fn convection_orders_upwind_first_tvd_second() {
     for g in [Geometry::Planar, Geometry::Axisymmetric] {
         let up = orders(g, V, Convection::Upwind);
         // The 16→32 pair is pre-asymptotic (0.75 measured); the 32→64 pair approaches 1.
-        assert!(up[1] > 0.8 && up[1] < 1.2 && up[1] > up[0], "{g:?} upwind {up:?}");
+        assert!(
+            up[1] > 0.8 && up[1] < 1.2 && up[1] > up[0],
+            "{g:?} upwind {up:?}"
+        );
         let tvd = orders(g, V, Convection::VanLeer);
         assert!(tvd.iter().all(|&o| o > 1.9), "{g:?} TVD {tvd:?}");
     }
@@ -140,7 +155,10 @@ fn transient_continuity_conserves_mass_to_round_off() {
     // Σ φ V changes only by boundary fluxes; with periodic x and closed walls in z
     // every face flux enters two cells with opposite signs, so it is constant to
     // round-off for upwind and TVD, backward Euler and BDF2, around an obstacle.
-    for (geometry, scheme) in [(Geometry::Planar, Convection::VanLeer), (Geometry::Axisymmetric, Convection::Upwind)] {
+    for (geometry, scheme) in [
+        (Geometry::Planar, Convection::VanLeer),
+        (Geometry::Axisymmetric, Convection::Upwind),
+    ] {
         let (nx, nz) = (24, 16);
         let mut mask = vec![true; nx * nz];
         for k in 6..9 {
@@ -148,10 +166,14 @@ fn transient_continuity_conserves_mass_to_round_off() {
                 mask[k * nx + i] = false;
             }
         }
-        let mesh = Mesh::new(Axis::uniform(0.2, 1.2, nx).unwrap(), Axis::stretched(0.0, 1.0, nz, 1.05).unwrap(), geometry)
-            .unwrap()
-            .with_mask(mask)
-            .unwrap();
+        let mesh = Mesh::new(
+            Axis::uniform(0.2, 1.2, nx).unwrap(),
+            Axis::stretched(0.0, 1.0, nz, 1.05).unwrap(),
+            geometry,
+        )
+        .unwrap()
+        .with_mask(mask)
+        .unwrap();
         let mut xf = vec![0.0; (nx + 1) * nz];
         let mut zf = vec![0.0; nx * (nz + 1)];
         for k in 0..nz {
@@ -182,7 +204,13 @@ fn transient_continuity_conserves_mass_to_round_off() {
             convection: scheme,
         };
         let mut phi: Vec<f64> = (0..nx * nz)
-            .map(|c| if mesh.mask()[c] { 0.3 + 0.2 * ((c % nx) as f64 / 3.0).sin() } else { 0.0 })
+            .map(|c| {
+                if mesh.mask()[c] {
+                    0.3 + 0.2 * ((c % nx) as f64 / 3.0).sin()
+                } else {
+                    0.0
+                }
+            })
             .collect();
         let mass = |p: &[f64]| {
             let mut s = 0.0;
@@ -198,9 +226,16 @@ fn transient_continuity_conserves_mass_to_round_off() {
         for step in 0..20 {
             let old = phi.clone();
             let time = if step == 0 {
-                TimeTerm::BackwardEuler { dt: 0.01, old: &old }
+                TimeTerm::BackwardEuler {
+                    dt: 0.01,
+                    old: &old,
+                }
             } else {
-                TimeTerm::Bdf2 { dt: 0.01, old: &old, older: &older }
+                TimeTerm::Bdf2 {
+                    dt: 0.01,
+                    old: &old,
+                    older: &older,
+                }
             };
             let (a, b) = assemble(&mesh, &t, &time, &phi);
             phi = a.solve(&b).unwrap();

@@ -14,7 +14,12 @@ use crate::fv::boundary::TopBc;
 use crate::fv::column::Column;
 
 /// The column of a chute case.
-pub fn column<'a>(spec: &ChuteSpec, grid: &GridSpec, closure: &'a dyn Closure, phi_rheology: Option<f64>) -> Column<'a> {
+pub fn column<'a>(
+    spec: &ChuteSpec,
+    grid: &GridSpec,
+    closure: &'a dyn Closure,
+    phi_rheology: Option<f64>,
+) -> Column<'a> {
     let theta = spec.angle_deg.to_radians();
     Column {
         closure,
@@ -74,6 +79,8 @@ impl Bagnold {
 
     pub fn velocity(&self, z: f64) -> f64 {
         let h = self.depth;
-        2.0 / 3.0 * self.inertial_number / self.d * (self.phi * self.g_normal).sqrt() * (h.powf(1.5) - (h - z).max(0.0).powf(1.5))
+        2.0 / 3.0 * self.inertial_number / self.d
+            * (self.phi * self.g_normal).sqrt()
+            * (h.powf(1.5) - (h - z).max(0.0).powf(1.5))
     }
 }

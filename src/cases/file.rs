@@ -89,7 +89,7 @@ pub struct SolverSpec {
     pub dt_fraction: f64,
 }
 
-#[derive(Clone, Debug, Deserialize, Serialize)]
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputSpec {
     /// Write a VTK snapshot every this many accepted iterations (0: first and last only).
@@ -119,16 +119,13 @@ impl Default for SolverSpec {
         }
     }
 }
-impl Default for OutputSpec {
-    fn default() -> Self {
-        Self { snapshot_every: 0 }
-    }
-}
 
 /// Parse `value` as a TOML value; a bare word that is not TOML is a string.
 fn parse_value(value: &str) -> toml::Value {
     match toml::from_str::<toml::Table>(&format!("v = {value}")) {
-        Ok(mut t) => t.remove("v").unwrap_or_else(|| toml::Value::String(value.to_owned())),
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or_else(|| toml::Value::String(value.to_owned())),
         Err(_) => toml::Value::String(value.to_owned()),
     }
 }
@@ -136,26 +133,39 @@ fn parse_value(value: &str) -> toml::Value {
 /// Set the dotted `key` of `table` to `value`, creating tables on the way.
 pub fn set_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), String> {
     let mut parts: Vec<&str> = key.split('.').collect();
-    let last = parts.pop().filter(|s| !s.is_empty()).ok_or_else(|| format!("empty key in `{key}`"))?;
+    let last = parts
+        .pop()
+        .filter(|s| !s.is_empty())
+        .ok_or_else(|| format!("empty key in `{key}`"))?;
     let mut t = table;
     for p in parts {
-        let entry = t.entry(p.to_owned()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        t = entry.as_table_mut().ok_or_else(|| format!("`{p}` in `{key}` is not a table"))?;
+        let entry = t
+            .entry(p.to_owned())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = entry
+            .as_table_mut()
+            .ok_or_else(|| format!("`{p}` in `{key}` is not a table"))?;
     }
     t.insert(last.to_owned(), value);
     Ok(())
 }
 
 /// Apply `KEY=VALUE` overrides to a parsed TOML table.
-pub fn apply_overrides(path: &Path, table: &mut toml::Table, sets: &[String]) -> Result<(), InputError> {
+pub fn apply_overrides(
+    path: &Path,
+    table: &mut toml::Table,
+    sets: &[String],
+) -> Result<(), InputError> {
     for s in sets {
         let (key, value) = s.split_once('=').ok_or_else(|| InputError::Parse {
             path: path.to_owned(),
             message: format!("--set `{s}`: expected KEY=VALUE"),
         })?;
-        set_dotted(table, key.trim(), parse_value(value.trim())).map_err(|message| InputError::Parse {
-            path: path.to_owned(),
-            message: format!("--set `{s}`: {message}"),
+        set_dotted(table, key.trim(), parse_value(value.trim())).map_err(|message| {
+            InputError::Parse {
+                path: path.to_owned(),
+                message: format!("--set `{s}`: {message}"),
+            }
         })?;
     }
     Ok(())
@@ -185,7 +195,15 @@ impl CaseFile {
             (Some(c), None) => {
                 check_range(path, "chute.angle_deg", c.angle_deg, 0.0, true, 90.0, true)?;
                 check_range(path, "chute.gravity", c.gravity, 0.0, true, inf, true)?;
-                check_range(path, "chute.mass_per_area", c.mass_per_area, 0.0, true, inf, true)?;
+                check_range(
+                    path,
+                    "chute.mass_per_area",
+                    c.mass_per_area,
+                    0.0,
+                    true,
+                    inf,
+                    true,
+                )?;
                 check_wall(path, "chute.base", &c.base)?;
                 if let Some(p) = c.rheology_phi {
                     check_range(path, "chute.rheology_phi", p, 0.0, true, 1.0, true)?;
@@ -193,8 +211,24 @@ impl CaseFile {
             }
             (None, Some(c)) => {
                 check_range(path, "couette.gap", c.gap, 0.0, true, inf, true)?;
-                check_range(path, "couette.wall_speed", c.wall_speed, 0.0, true, inf, true)?;
-                check_range(path, "couette.mass_per_area", c.mass_per_area, 0.0, true, inf, true)?;
+                check_range(
+                    path,
+                    "couette.wall_speed",
+                    c.wall_speed,
+                    0.0,
+                    true,
+                    inf,
+                    true,
+                )?;
+                check_range(
+                    path,
+                    "couette.mass_per_area",
+                    c.mass_per_area,
+                    0.0,
+                    true,
+                    inf,
+                    true,
+                )?;
                 check_range(path, "couette.gravity", c.gravity, 0.0, false, inf, true)?;
                 check_wall(
                     path,
@@ -216,18 +250,61 @@ impl CaseFile {
                 })
             }
         }
-        check_range(path, "grid.cells", self.grid.cells as f64, 2.0, false, 1e6, false)?;
-        check_range(path, "grid.stretching", self.grid.stretching, 0.0, true, inf, true)?;
-        check_range(path, "solver.tolerance", self.solver.tolerance, 0.0, true, 1.0, true)?;
-        check_range(path, "solver.max_iterations", self.solver.max_iterations as f64, 1.0, false, 1e7, false)?;
-        check_range(path, "solver.dt_fraction", self.solver.dt_fraction, 0.0, true, inf, true)?;
+        check_range(
+            path,
+            "grid.cells",
+            self.grid.cells as f64,
+            2.0,
+            false,
+            1e6,
+            false,
+        )?;
+        check_range(
+            path,
+            "grid.stretching",
+            self.grid.stretching,
+            0.0,
+            true,
+            inf,
+            true,
+        )?;
+        check_range(
+            path,
+            "solver.tolerance",
+            self.solver.tolerance,
+            0.0,
+            true,
+            1.0,
+            true,
+        )?;
+        check_range(
+            path,
+            "solver.max_iterations",
+            self.solver.max_iterations as f64,
+            1.0,
+            false,
+            1e7,
+            false,
+        )?;
+        check_range(
+            path,
+            "solver.dt_fraction",
+            self.solver.dt_fraction,
+            0.0,
+            true,
+            inf,
+            true,
+        )?;
         Ok(())
     }
 
     /// The closure file: relative to the case file's folder if it exists there,
     /// else as given (relative to the working directory, e.g. the repository root).
     pub fn closure_path(&self, case_path: &Path) -> PathBuf {
-        let beside = case_path.parent().unwrap_or(Path::new(".")).join(&self.closure);
+        let beside = case_path
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join(&self.closure);
         if beside.exists() {
             beside
         } else {
@@ -237,12 +314,36 @@ impl CaseFile {
 }
 
 fn check_wall(path: &Path, key: &str, w: &WallBc) -> Result<(), InputError> {
-    check_range(path, &format!("{key}.velocity"), w.velocity, f64::NEG_INFINITY, true, f64::INFINITY, true)?;
+    check_range(
+        path,
+        &format!("{key}.velocity"),
+        w.velocity,
+        f64::NEG_INFINITY,
+        true,
+        f64::INFINITY,
+        true,
+    )?;
     if let SlipBc::JohnsonJackson { specularity } = w.slip {
-        check_range(path, &format!("{key}.slip.specularity"), specularity, 0.0, false, 1.0, false)?;
+        check_range(
+            path,
+            &format!("{key}.slip.specularity"),
+            specularity,
+            0.0,
+            false,
+            1.0,
+            false,
+        )?;
     }
     if let EnergyBc::JohnsonJackson { wall_restitution } = w.energy {
-        check_range(path, &format!("{key}.energy.wall_restitution"), wall_restitution, 0.0, false, 1.0, false)?;
+        check_range(
+            path,
+            &format!("{key}.energy.wall_restitution"),
+            wall_restitution,
+            0.0,
+            false,
+            1.0,
+            false,
+        )?;
     }
     Ok(())
 }
@@ -254,9 +355,20 @@ mod tests {
     #[test]
     fn dotted_overrides_parse_toml_values_and_bare_words() {
         let mut t: toml::Table = toml::from_str("[chute]\nangle_deg = 25.0\n").unwrap();
-        apply_overrides(Path::new("c.toml"), &mut t, &["chute.angle_deg=27.5".into(), "chute.base.slip.model=no-slip".into()]).unwrap();
+        apply_overrides(
+            Path::new("c.toml"),
+            &mut t,
+            &[
+                "chute.angle_deg=27.5".into(),
+                "chute.base.slip.model=no-slip".into(),
+            ],
+        )
+        .unwrap();
         assert_eq!(t["chute"]["angle_deg"].as_float(), Some(27.5));
-        assert_eq!(t["chute"]["base"]["slip"]["model"].as_str(), Some("no-slip"));
+        assert_eq!(
+            t["chute"]["base"]["slip"]["model"].as_str(),
+            Some("no-slip")
+        );
         assert!(apply_overrides(Path::new("c.toml"), &mut t, &["novalue".into()]).is_err());
     }
 }

@@ -13,6 +13,7 @@ use crate::fv::mesh::Axis;
 /// Cell masses of a column of total mass `total` in `cells` cells whose masses
 /// grow by `ratio` from bottom to top.
 pub fn cell_masses(total: f64, cells: usize, ratio: f64) -> Vec<f64> {
-    let axis = Axis::stretched(0.0, total, cells, ratio).expect("cell count and ratio are range-checked on load");
+    let axis = Axis::stretched(0.0, total, cells, ratio)
+        .expect("cell count and ratio are range-checked on load");
     (0..cells).map(|k| axis.width(k)).collect()
 }

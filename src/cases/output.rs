@@ -32,9 +32,23 @@ impl ProfileTable {
     pub fn from_profile(prof: &Profile, m: &Material) -> Self {
         let n = prof.z.len();
         let inertial = (0..n)
-            .map(|i| if prof.p[i] > 0.0 { prof.shear_rate[i] * m.d / (prof.p[i] / m.rho_s).sqrt() } else { 0.0 })
+            .map(|i| {
+                if prof.p[i] > 0.0 {
+                    prof.shear_rate[i] * m.d / (prof.p[i] / m.rho_s).sqrt()
+                } else {
+                    0.0
+                }
+            })
             .collect();
-        let mu_eff = (0..n).map(|i| if prof.p[i] > 0.0 { prof.tau[i] / prof.p[i] } else { 0.0 }).collect();
+        let mu_eff = (0..n)
+            .map(|i| {
+                if prof.p[i] > 0.0 {
+                    prof.tau[i] / prof.p[i]
+                } else {
+                    0.0
+                }
+            })
+            .collect();
         Self {
             z: prof.z.clone(),
             phi: prof.phi.clone(),
@@ -58,7 +72,14 @@ impl ProfileTable {
             writeln!(
                 f,
                 "{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e}",
-                self.z[i], self.phi[i], self.u[i], self.theta[i], self.p[i], self.tau[i], self.inertial[i], self.mu_eff[i]
+                self.z[i],
+                self.phi[i],
+                self.u[i],
+                self.theta[i],
+                self.p[i],
+                self.tau[i],
+                self.inertial[i],
+                self.mu_eff[i]
             )?;
         }
         f.flush()
@@ -67,7 +88,12 @@ impl ProfileTable {
 
 /// Write one VTK snapshot of a column profile; the column is drawn one tenth
 /// of its depth wide.
-pub fn write_snapshot(path: &Path, prof: &Profile, table: &ProfileTable, title: &str) -> Result<(), VtkError> {
+pub fn write_snapshot(
+    path: &Path,
+    prof: &Profile,
+    table: &ProfileTable,
+    title: &str,
+) -> Result<(), VtkError> {
     let z = Axis::from_faces(prof.z_face.clone()).map_err(|e| VtkError::Write {
         path: path.display().to_string(),
         message: format!("column faces: {e}"),

@@ -55,7 +55,12 @@ fn merge(base: &mut toml::Table, over: &toml::Table) {
 
 /// Load the closure, applying the case's `closure_overrides` through a copy
 /// written to `out/closure.toml` (so the run records exactly what it used).
-fn load_case_closure(case: &CaseFile, case_path: &Path, path: &Path, out: &Path) -> Result<(Box<dyn Closure>, PathBuf), InputError> {
+fn load_case_closure(
+    case: &CaseFile,
+    case_path: &Path,
+    path: &Path,
+    out: &Path,
+) -> Result<(Box<dyn Closure>, PathBuf), InputError> {
     if case.closure_overrides.is_empty() {
         return Ok((load_closure(path)?, path.to_owned()));
     }
@@ -84,18 +89,31 @@ fn load_case_closure(case: &CaseFile, case_path: &Path, path: &Path, out: &Path)
 
 /// The fixed φ of an incompressible rheology: the case's key, else the closure
 /// file's `dilatancy.phi`; `None` for other closures and dilatant rheologies.
-fn rheology_phi(closure: &dyn Closure, explicit: Option<f64>, case_path: &Path, key: &str) -> Result<Option<f64>, InputError> {
+fn rheology_phi(
+    closure: &dyn Closure,
+    explicit: Option<f64>,
+    case_path: &Path,
+    key: &str,
+) -> Result<Option<f64>, InputError> {
     if closure.kind() != ClosureKind::Rheology || closure.dilatancy_phi(0.1).is_some() {
         return Ok(None);
     }
     explicit
-        .or_else(|| closure.parameters().pointer("/dilatancy/phi").and_then(|v| v.as_f64()))
+        .or_else(|| {
+            closure
+                .parameters()
+                .pointer("/dilatancy/phi")
+                .and_then(|v| v.as_f64())
+        })
         .map(Some)
         .ok_or_else(|| InputError::Range {
             path: case_path.to_owned(),
             key: key.to_owned(),
             value: "missing".to_owned(),
-            allowed: format!("required for the incompressible rheology `{}`: a solids fraction in (0, 1)", closure.name()),
+            allowed: format!(
+                "required for the incompressible rheology `{}`: a solids fraction in (0, 1)",
+                closure.name()
+            ),
         })
 }
 
@@ -105,13 +123,18 @@ fn check_walls(col: &Column<'_>, case_path: &Path, key: &str) -> Result<(), Inpu
     if let TopBc::Wall(w) = col.top {
         walls.push(w);
     }
-    let jj = walls.iter().any(|w| matches!(w.slip, SlipBc::JohnsonJackson { .. }));
+    let jj = walls
+        .iter()
+        .any(|w| matches!(w.slip, SlipBc::JohnsonJackson { .. }));
     if jj && col.closure.kind() == ClosureKind::Rheology {
         return Err(InputError::Range {
             path: case_path.to_owned(),
             key: key.to_owned(),
             value: "johnson-jackson".to_owned(),
-            allowed: format!("closure `{}` is a rheology without Θ: use no-slip or free-slip", col.closure.name()),
+            allowed: format!(
+                "closure `{}` is a rheology without Θ: use no-slip or free-slip",
+                col.closure.name()
+            ),
         });
     }
     Ok(())
@@ -122,19 +145,31 @@ fn check_walls(col: &Column<'_>, case_path: &Path, key: &str) -> Result<(), Inpu
 pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcome> {
     let start = Instant::now();
     let case = CaseFile::load(case_path, &opts.sets)?;
-    std::fs::create_dir_all(&opts.out).with_context(|| format!("{}: cannot create the output folder", opts.out.display()))?;
-    let closure_path = opts.closure.clone().unwrap_or_else(|| case.closure_path(case_path));
+    std::fs::create_dir_all(&opts.out)
+        .with_context(|| format!("{}: cannot create the output folder", opts.out.display()))?;
+    let closure_path = opts
+        .closure
+        .clone()
+        .unwrap_or_else(|| case.closure_path(case_path));
     let (closure, closure_file) = load_case_closure(&case, case_path, &closure_path, &opts.out)?;
     let closure: &dyn Closure = closure.as_ref();
 
     let (col, dt_scale, wall_key) = match (&case.chute, &case.couette) {
         (Some(c), _) => {
             let phi = rheology_phi(closure, c.rheology_phi, case_path, "chute.rheology_phi")?;
-            (chute::column(c, &case.grid, closure, phi), chute::time_scale(c, closure), "chute.base.slip")
+            (
+                chute::column(c, &case.grid, closure, phi),
+                chute::time_scale(c, closure),
+                "chute.base.slip",
+            )
         }
         (_, Some(c)) => {
             let phi = rheology_phi(closure, c.rheology_phi, case_path, "couette.rheology_phi")?;
-            (shear_cell::column(c, &case.grid, closure, phi), shear_cell::time_scale(c), "couette.slip")
+            (
+                shear_cell::column(c, &case.grid, closure, phi),
+                shear_cell::time_scale(c),
+                "couette.slip",
+            )
         }
         _ => unreachable!("CaseFile::load checks that one set-up is given"),
     };
@@ -160,17 +195,36 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
     };
 
     let provenance = Provenance::now();
-    let title = format!("granflow case {} closure {} ({})", case.name, closure.name(), provenance.program);
+    let title = format!(
+        "granflow case {} closure {} ({})",
+        case.name,
+        closure.name(),
+        provenance.program
+    );
     let material = *closure.material();
     let mut x = col.initial_guess();
-    let theta_ref = x.iter().skip(1).step_by(3).fold(0.0f64, |a, &b| a.max(b)).max(1e-300);
+    let theta_ref = x
+        .iter()
+        .skip(1)
+        .step_by(3)
+        .fold(0.0f64, |a, &b| a.max(b))
+        .max(1e-300);
     let mut prof = Profile::default();
     let mut series: Vec<(f64, String)> = Vec::new();
     let mut snapshot_error: Option<anyhow::Error> = None;
-    let snapshot = |prof: &mut Profile, state: &[f64], time: f64, series: &mut Vec<(f64, String)>| -> anyhow::Result<()> {
+    let snapshot = |prof: &mut Profile,
+                    state: &[f64],
+                    time: f64,
+                    series: &mut Vec<(f64, String)>|
+     -> anyhow::Result<()> {
         col.profile(state, prof);
         let name = format!("fields_{:04}.vtr", series.len());
-        write_snapshot(&opts.out.join(&name), prof, &ProfileTable::from_profile(prof, &material), &title)?;
+        write_snapshot(
+            &opts.out.join(&name),
+            prof,
+            &ProfileTable::from_profile(prof, &material),
+            &title,
+        )?;
         series.push((time, name));
         Ok(())
     };
@@ -181,7 +235,9 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
     } else {
         indicatif::ProgressBar::hidden()
     };
-    if let Ok(style) = indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} it, {msg}") {
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} it, {msg}")
+    {
         bar.set_style(style);
     }
     bar.set_prefix(format!("{} / {}", case.name, closure.name()));
@@ -204,9 +260,19 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
     }
     let wall_time = start.elapsed().as_secs_f64();
     let (failure, iterations, residual, history, pseudo_time) = match &result {
-        Ok(info) => (None, info.iterations, info.residual, info.history.clone(), info.pseudo_time),
+        Ok(info) => (
+            None,
+            info.iterations,
+            info.residual,
+            info.history.clone(),
+            info.pseudo_time,
+        ),
         Err(e) => (
-            Some(format!("case `{}` with closure `{}`: {e}", case.name, closure.name())),
+            Some(format!(
+                "case `{}` with closure `{}`: {e}",
+                case.name,
+                closure.name()
+            )),
             e.history().len().saturating_sub(1),
             e.history().last().copied().unwrap_or(f64::NAN),
             e.history().to_vec(),
@@ -217,13 +283,26 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
     let table = ProfileTable::from_profile(&prof, &material);
 
     // Mass balance: Σ ρ_s φ_i Δz_i against the prescribed mass per area.
-    let computed: f64 = (0..col.cells()).map(|i| material.rho_s * prof.phi[i] * prof.dz[i]).sum();
-    let prescribed = case.chute.as_ref().map(|c| c.mass_per_area).or(case.couette.as_ref().map(|c| c.mass_per_area)).unwrap_or(0.0);
+    let computed: f64 = (0..col.cells())
+        .map(|i| material.rho_s * prof.phi[i] * prof.dz[i])
+        .sum();
+    let prescribed = case
+        .chute
+        .as_ref()
+        .map(|c| c.mass_per_area)
+        .or(case.couette.as_ref().map(|c| c.mass_per_area))
+        .unwrap_or(0.0);
     let checks = checks(&case, &col, &prof);
 
     let header = vec![
         format!("{} {}", provenance.program, provenance.command.join(" ")),
-        format!("case {} ({}), closure {} ({})", case.name, case_path.display(), closure.name(), closure_file.display()),
+        format!(
+            "case {} ({}), closure {} ({})",
+            case.name,
+            case_path.display(),
+            closure.name(),
+            closure_file.display()
+        ),
         match &failure {
             None => format!("steady: {iterations} iterations, scaled residual {residual:.3e}"),
             Some(f) => format!("NOT STEADY (last state): {f}"),
@@ -263,7 +342,10 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
         "outputs": ["profile.csv", "residuals.csv", "fields.pvd", "summary.json"],
         "provenance": provenance,
     });
-    std::fs::write(opts.out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+    std::fs::write(
+        opts.out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?,
+    )?;
     Ok(RunOutcome {
         case: case.name.clone(),
         closure: closure.name().to_owned(),
@@ -281,7 +363,10 @@ fn checks(case: &CaseFile, col: &Column<'_>, prof: &Profile) -> serde_json::Valu
         if let (Some(phi), SlipBc::NoSlip) = (col.phi_rheology, c.base.slip) {
             if let Some(b) = chute::Bagnold::for_column(col, phi) {
                 let scale = b.velocity(b.depth);
-                let err = (0..n).map(|i| (prof.u[i] - b.velocity(prof.z[i])).abs()).fold(0.0, f64::max) / scale;
+                let err = (0..n)
+                    .map(|i| (prof.u[i] - b.velocity(prof.z[i])).abs())
+                    .fold(0.0, f64::max)
+                    / scale;
                 return json!({ "bagnold": { "exact": b, "surface_velocity_exact": scale, "max_relative_error": err } });
             }
         }

@@ -9,7 +9,12 @@ use crate::fv::boundary::{TopBc, WallBc};
 use crate::fv::column::Column;
 
 /// The column of a Couette case.
-pub fn column<'a>(spec: &CouetteSpec, grid: &GridSpec, closure: &'a dyn Closure, phi_rheology: Option<f64>) -> Column<'a> {
+pub fn column<'a>(
+    spec: &CouetteSpec,
+    grid: &GridSpec,
+    closure: &'a dyn Closure,
+    phi_rheology: Option<f64>,
+) -> Column<'a> {
     let wall = |velocity: f64| WallBc {
         velocity,
         slip: spec.slip,

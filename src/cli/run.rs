@@ -37,7 +37,10 @@ pub struct CompareArgs {
 }
 
 fn default_out(case: &Path) -> PathBuf {
-    let stem = case.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "case".into());
+    let stem = case
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "case".into());
     Path::new("runs").join(stem)
 }
 
@@ -79,7 +82,10 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
     let mut done: Vec<(String, ProfileTable)> = Vec::new();
     let mut statuses = Vec::new();
     for (k, closure) in a.closures.iter().enumerate() {
-        let stem = closure.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| format!("closure-{k}"));
+        let stem = closure
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| format!("closure-{k}"));
         let out = a.out.join(&stem);
         let outcome = match run_case(
             &a.case,
@@ -94,7 +100,11 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
             Err(e) => {
                 // A closure that cannot run this case (e.g. a rheology on a Johnson–Jackson
                 // wall) is reported and skipped; the others still run.
-                eprintln!("{}: cannot run with {}: {e:#}", a.case.display(), closure.display());
+                eprintln!(
+                    "{}: cannot run with {}: {e:#}",
+                    a.case.display(),
+                    closure.display()
+                );
                 statuses.push(serde_json::json!({ "closure_file": closure, "status": "error", "message": format!("{e:#}") }));
                 continue;
             }
@@ -115,7 +125,12 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
     }
     let provenance = Provenance::now();
     let mut f = std::io::BufWriter::new(std::fs::File::create(a.out.join("compare.csv"))?);
-    writeln!(f, "# {} {}", provenance.program, provenance.command.join(" "))?;
+    writeln!(
+        f,
+        "# {} {}",
+        provenance.program,
+        provenance.command.join(" ")
+    )?;
     writeln!(f, "closure,z,phi,u,theta,p,tau,I,mu_eff")?;
     for (name, t) in &done {
         for i in 0..t.z.len() {
@@ -129,13 +144,22 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
     f.flush()?;
     std::fs::write(
         a.out.join("compare.json"),
-        serde_json::to_string_pretty(&serde_json::json!({ "case": a.case, "runs": statuses, "provenance": provenance }))?,
+        serde_json::to_string_pretty(
+            &serde_json::json!({ "case": a.case, "runs": statuses, "provenance": provenance }),
+        )?,
     )?;
     let panel = |title: &str, x_label: &str, pick: fn(&ProfileTable) -> &Vec<f64>| Panel {
         title: title.to_owned(),
         x_label: x_label.to_owned(),
         y_label: "z [m]".to_owned(),
-        series: done.iter().map(|(n, t)| Series { label: n.clone(), x: pick(t).clone(), y: t.z.clone() }).collect(),
+        series: done
+            .iter()
+            .map(|(n, t)| Series {
+                label: n.clone(),
+                x: pick(t).clone(),
+                y: t.z.clone(),
+            })
+            .collect(),
         log_y: false,
     };
     let panels = [
@@ -153,7 +177,16 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
     let failed: Vec<String> = statuses
         .iter()
         .filter(|s| s["message"].is_string())
-        .map(|s| format!("{}: {}", s["closure"].as_str().or(s["closure_file"].as_str()).unwrap_or(""), s["message"].as_str().unwrap_or("")))
+        .map(|s| {
+            format!(
+                "{}: {}",
+                s["closure"]
+                    .as_str()
+                    .or(s["closure_file"].as_str())
+                    .unwrap_or(""),
+                s["message"].as_str().unwrap_or("")
+            )
+        })
         .collect();
     eprintln!(
         "compare: {} of {} closures reached a steady state; wrote {}",

@@ -91,15 +91,37 @@ impl SlipBc {
 
 /// Johnson–Jackson slip coefficient C with wall shear stress τ_w = C u_sl
 /// (closures.md §5, momentum): C = (π√3/6) φ' ρ_s (φ/φ_max) g0 √Θ.
-pub fn jj_slip_coefficient(specularity: f64, rho_s: f64, phi: f64, phi_max: f64, g0: f64, theta: f64) -> f64 {
+pub fn jj_slip_coefficient(
+    specularity: f64,
+    rho_s: f64,
+    phi: f64,
+    phi_max: f64,
+    g0: f64,
+    theta: f64,
+) -> f64 {
     PI * 3f64.sqrt() / 6.0 * specularity * rho_s * (phi / phi_max) * g0 * theta.max(0.0).sqrt()
 }
 
 /// Johnson–Jackson energy flux into the flow (closures.md §5, energy):
 /// C u_sl² − (π√3/(4φ_max))(1 − e_w²) ρ_s φ g0 Θ^{3/2}; `slip_work` is C u_sl².
-pub fn jj_energy_flux(slip_work: f64, wall_restitution: f64, rho_s: f64, phi: f64, phi_max: f64, g0: f64, theta: f64) -> f64 {
+pub fn jj_energy_flux(
+    slip_work: f64,
+    wall_restitution: f64,
+    rho_s: f64,
+    phi: f64,
+    phi_max: f64,
+    g0: f64,
+    theta: f64,
+) -> f64 {
     let th = theta.max(0.0);
-    slip_work - PI * 3f64.sqrt() / (4.0 * phi_max) * (1.0 - wall_restitution * wall_restitution) * rho_s * phi * g0 * th * th.sqrt()
+    slip_work
+        - PI * 3f64.sqrt() / (4.0 * phi_max)
+            * (1.0 - wall_restitution * wall_restitution)
+            * rho_s
+            * phi
+            * g0
+            * th
+            * th.sqrt()
 }
 
 #[cfg(test)]

@@ -164,7 +164,13 @@ impl Column<'_> {
         ] {
             resize(v, n);
         }
-        for v in [&mut out.z_face, &mut out.p_face, &mut out.tau_face, &mut out.grad_face, &mut out.heat_face] {
+        for v in [
+            &mut out.z_face,
+            &mut out.p_face,
+            &mut out.tau_face,
+            &mut out.grad_face,
+            &mut out.heat_face,
+        ] {
             resize(v, n + 1);
         }
         for i in 0..n {
@@ -203,7 +209,13 @@ impl Column<'_> {
             out.production[j] += 0.5 * work;
         }
         // Walls: bottom (cell 0, face 0) and top (cell n−1, face n).
-        let interior_grad = |c: usize| if n > 1 { out.grad_face[if c == 0 { 1 } else { n - 1 }].abs() } else { 0.0 };
+        let interior_grad = |c: usize| {
+            if n > 1 {
+                out.grad_face[if c == 0 { 1 } else { n - 1 }].abs()
+            } else {
+                0.0
+            }
+        };
         let mut walls = vec![(0usize, 0usize, self.bottom, interior_grad(0))];
         if let TopBc::Wall(w) = self.top {
             walls.push((n - 1, n, w, interior_grad(n - 1)));
@@ -222,11 +234,22 @@ impl Column<'_> {
                 }
                 SlipBc::JohnsonJackson { specularity } => {
                     let r = self.state(phi, theta, g_int, out.p_face[face]);
-                    let c_jj = jj_slip_coefficient(specularity, self.rho_s(), phi, self.closure.phi_limit(), r.g0, theta);
+                    let c_jj = jj_slip_coefficient(
+                        specularity,
+                        self.rho_s(),
+                        phi,
+                        self.closure.phi_limit(),
+                        r.g0,
+                        theta,
+                    );
                     // Wall-to-cell resistance in series with the slip resistance 1/C.
-                    let resist = dist / r.shear_viscosity.max(f64::MIN_POSITIVE) + 1.0 / c_jj.max(f64::MIN_POSITIVE);
+                    let resist = dist / r.shear_viscosity.max(f64::MIN_POSITIVE)
+                        + 1.0 / c_jj.max(f64::MIN_POSITIVE);
                     let tau = sign * (u - wall.velocity) / resist;
-                    (tau, wall.velocity + sign * tau / c_jj.max(f64::MIN_POSITIVE))
+                    (
+                        tau,
+                        wall.velocity + sign * tau / c_jj.max(f64::MIN_POSITIVE),
+                    )
                 }
             };
             out.tau_face[face] = tau;
@@ -255,15 +278,23 @@ impl Column<'_> {
         if kind == ClosureKind::KineticTheory {
             for j in 1..n {
                 let dist = 0.5 * (out.dz[j - 1] + out.dz[j]);
-                let k = face_diffusivity(kappa[j - 1], 0.5 * out.dz[j - 1], kappa[j], 0.5 * out.dz[j]);
+                let k =
+                    face_diffusivity(kappa[j - 1], 0.5 * out.dz[j - 1], kappa[j], 0.5 * out.dz[j]);
                 let kp = 0.5 * (kappa_phi[j - 1] + kappa_phi[j]);
-                out.heat_face[j] = -(k * (out.theta[j] - out.theta[j - 1]) + kp * (out.phi[j] - out.phi[j - 1])) / dist;
+                out.heat_face[j] = -(k * (out.theta[j] - out.theta[j - 1])
+                    + kp * (out.phi[j] - out.phi[j - 1]))
+                    / dist;
             }
             for (slot, &(c, face, wall, _)) in walls.iter().enumerate() {
                 let into_flow = match wall.energy {
                     EnergyBc::Adiabatic => 0.0,
                     EnergyBc::JohnsonJackson { wall_restitution } => {
-                        let r = self.state(out.phi[c], out.theta[c], out.shear_rate[c], out.p_face[face]);
+                        let r = self.state(
+                            out.phi[c],
+                            out.theta[c],
+                            out.shear_rate[c],
+                            out.p_face[face],
+                        );
                         jj_energy_flux(
                             out.slip_work[slot],
                             wall_restitution,
@@ -282,12 +313,22 @@ impl Column<'_> {
     }
 
     /// Residual of the pseudo-time step from `old` with step `dt` (`None`: steady).
-    pub fn residual(&self, x: &[f64], old: Option<(&[f64], f64)>, work: &mut Profile, res: Residual<'_>) {
+    pub fn residual(
+        &self,
+        x: &[f64],
+        old: Option<(&[f64], f64)>,
+        work: &mut Profile,
+        res: Residual<'_>,
+    ) {
         self.profile(x, work);
         let n = self.cells();
         let p = &*work;
         let kind = self.closure.kind();
-        let theta_scale = p.theta.iter().fold(0.0f64, |a, &b| a.max(b.abs())).max(f64::MIN_POSITIVE);
+        let theta_scale = p
+            .theta
+            .iter()
+            .fold(0.0f64, |a, &b| a.max(b.abs()))
+            .max(f64::MIN_POSITIVE);
         for i in 0..n {
             let (ru, rt, rf) = (VARS * i + U, VARS * i + T, VARS * i + F);
             // Momentum: Δτ + Δm g_t − Δm ∂u/∂t = 0.
@@ -299,7 +340,8 @@ impl Column<'_> {
                 heat_capacity = 1.5 * self.dm[i] * (p.theta[i] - xo[rt]) / dt;
             }
             res.r[ru] = p.tau_face[i + 1] - p.tau_face[i] + body - inertia;
-            res.scale[ru] = p.tau_face[i + 1].abs() + p.tau_face[i].abs() + body.abs() + inertia.abs();
+            res.scale[ru] =
+                p.tau_face[i + 1].abs() + p.tau_face[i].abs() + body.abs() + inertia.abs();
             match kind {
                 ClosureKind::KineticTheory => {
                     let net_in = p.heat_face[i] - p.heat_face[i + 1];
@@ -311,7 +353,10 @@ impl Column<'_> {
                         + heat_capacity.abs();
                 }
                 ClosureKind::AlgebraicTemperature => {
-                    let th = self.closure.algebraic_theta(p.phi[i], p.shear_rate[i]).unwrap_or(0.0);
+                    let th = self
+                        .closure
+                        .algebraic_theta(p.phi[i], p.shear_rate[i])
+                        .unwrap_or(0.0);
                     res.r[rt] = p.theta[i] - th;
                     res.scale[rt] = p.theta[i].abs() + th.abs() + THETA_FLOOR_REL * theta_scale;
                 }
@@ -325,8 +370,12 @@ impl Column<'_> {
                     // Fixed φ (incompressible), or the dilatancy law φ(I) at the cell's I.
                     let phi0 = self.phi_rheology.unwrap_or_else(|| {
                         let m = self.closure.material();
-                        let inertial = p.shear_rate[i] * m.d / (p.p[i].max(f64::MIN_POSITIVE) / m.rho_s).sqrt();
-                        self.closure.dilatancy_phi(inertial).unwrap_or(p.phi[i]).min(self.phi_max())
+                        let inertial = p.shear_rate[i] * m.d
+                            / (p.p[i].max(f64::MIN_POSITIVE) / m.rho_s).sqrt();
+                        self.closure
+                            .dilatancy_phi(inertial)
+                            .unwrap_or(p.phi[i])
+                            .min(self.phi_max())
                     });
                     res.r[rf] = p.phi[i] - phi0;
                     res.scale[rf] = 1.0;
@@ -363,7 +412,11 @@ impl Column<'_> {
 
     /// Θ at which p(φ, Θ) = `pressure`, by bisection in log Θ (p increases with Θ).
     pub fn eos_theta(&self, phi: f64, shear_rate: f64, pressure: f64) -> Option<f64> {
-        bisect_log(|t| self.state(phi, t, shear_rate, pressure).pressure - pressure, 1e-20, 1e12)
+        bisect_log(
+            |t| self.state(phi, t, shear_rate, pressure).pressure - pressure,
+            1e-20,
+            1e12,
+        )
     }
 
     /// Local-equilibrium Θ of homogeneous shear at (φ, γ̇): production μ_s γ̇² equals
@@ -397,7 +450,11 @@ impl Column<'_> {
         if let (Some(h), TopBc::Wall(top)) = (self.gap, self.top) {
             let phi = (self.total_mass() / (rho_s * h)).min(self.phi_max());
             let shear = (top.velocity - self.bottom.velocity) / h;
-            let theta = if kind == ClosureKind::Rheology { 0.0 } else { self.balance_theta(phi, shear.abs()).unwrap_or(1.0) };
+            let theta = if kind == ClosureKind::Rheology {
+                0.0
+            } else {
+                self.balance_theta(phi, shear.abs()).unwrap_or(1.0)
+            };
             let p_mean = self.state(phi, theta, shear.abs(), 0.0).pressure;
             let mut z = 0.0;
             for i in 0..n {
@@ -414,7 +471,9 @@ impl Column<'_> {
         // Free surface: τ/p = g_t/g_n on every face (exact for the steady layer).
         let phi = match kind {
             ClosureKind::Rheology => self.phi_rheology.unwrap_or(0.5),
-            _ => self.layer_equilibrium_phi().unwrap_or(0.5 * self.closure.phi_limit()),
+            _ => self
+                .layer_equilibrium_phi()
+                .unwrap_or(0.5 * self.closure.phi_limit()),
         };
         for i in 0..n {
             x[VARS * i + F] = phi;
@@ -433,7 +492,11 @@ impl Column<'_> {
             mass_above -= self.dm[j];
             let th = x[VARS * j + T];
             let g = self.shear_rate_for_stress(phi, th, prof.p_face[j], tau);
-            let dist = if j == 0 { 0.5 * prof.dz[0] } else { 0.5 * (prof.dz[j - 1] + prof.dz[j]) };
+            let dist = if j == 0 {
+                0.5 * prof.dz[0]
+            } else {
+                0.5 * (prof.dz[j - 1] + prof.dz[j])
+            };
             u += g * dist;
             x[VARS * j + U] = u;
         }

@@ -29,9 +29,16 @@ pub enum Convection {
 pub enum TimeTerm<'a> {
     Steady,
     /// (ψ − ψⁿ)/Δt.
-    BackwardEuler { dt: f64, old: &'a [f64] },
+    BackwardEuler {
+        dt: f64,
+        old: &'a [f64],
+    },
     /// (3ψ − 4ψⁿ + ψⁿ⁻¹)/(2Δt), constant step.
-    Bdf2 { dt: f64, old: &'a [f64], older: &'a [f64] },
+    Bdf2 {
+        dt: f64,
+        old: &'a [f64],
+        older: &'a [f64],
+    },
 }
 
 /// The data of one transport equation. Face fluxes are volumetric mass-weighted
@@ -87,7 +94,12 @@ fn step(k: usize, n: usize, plus: bool, periodic: bool) -> Option<usize> {
 
 /// Assemble the linear system A ψ = b of one implicit step (or a steady solve).
 /// `current` is the iterate the TVD deferred correction is taken from.
-pub fn assemble(mesh: &Mesh, t: &Transport<'_>, time: &TimeTerm<'_>, current: &[f64]) -> (Assembly, Vec<f64>) {
+pub fn assemble(
+    mesh: &Mesh,
+    t: &Transport<'_>,
+    time: &TimeTerm<'_>,
+    current: &[f64],
+) -> (Assembly, Vec<f64>) {
     let (nx, nz) = (mesh.nx(), mesh.nz());
     let n = mesh.cells();
     let mut a = Assembly::new(n);
@@ -126,7 +138,11 @@ pub fn assemble(mesh: &Mesh, t: &Transport<'_>, time: &TimeTerm<'_>, current: &[
         for i in 0..=nx {
             let area = mesh.area_x(i, k);
             let flux = t.x_flux[k * (nx + 1) + i];
-            let left = if i == 0 { px.then_some(nx - 1) } else { Some(i - 1) };
+            let left = if i == 0 {
+                px.then_some(nx - 1)
+            } else {
+                Some(i - 1)
+            };
             let right = if i == nx { px.then_some(0) } else { Some(i) };
             if px && i == nx {
                 continue; // periodic face already handled as face 0
@@ -140,7 +156,10 @@ pub fn assemble(mesh: &Mesh, t: &Transport<'_>, time: &TimeTerm<'_>, current: &[
                         &mut b,
                         current,
                         [mesh.index(l, k), mesh.index(r, k)],
-                        [step(l, nx, false, px).map(|q| mesh.index(q, k)), step(r, nx, true, px).map(|q| mesh.index(q, k))],
+                        [
+                            step(l, nx, false, px).map(|q| mesh.index(q, k)),
+                            step(r, nx, true, px).map(|q| mesh.index(q, k)),
+                        ],
                         [mesh.is_open(l, k), mesh.is_open(r, k)],
                         dl,
                         dr,
@@ -148,8 +167,32 @@ pub fn assemble(mesh: &Mesh, t: &Transport<'_>, time: &TimeTerm<'_>, current: &[
                         flux,
                     );
                 }
-                (None, Some(r)) => boundary_face(t, &mut a, &mut b, mesh.index(r, k), mesh.is_open(r, k), &t.bcs.west, k, 0.5 * mesh.x.width(r), area, flux, true),
-                (Some(l), None) => boundary_face(t, &mut a, &mut b, mesh.index(l, k), mesh.is_open(l, k), &t.bcs.east, k, 0.5 * mesh.x.width(l), area, flux, false),
+                (None, Some(r)) => boundary_face(
+                    t,
+                    &mut a,
+                    &mut b,
+                    mesh.index(r, k),
+                    mesh.is_open(r, k),
+                    &t.bcs.west,
+                    k,
+                    0.5 * mesh.x.width(r),
+                    area,
+                    flux,
+                    true,
+                ),
+                (Some(l), None) => boundary_face(
+                    t,
+                    &mut a,
+                    &mut b,
+                    mesh.index(l, k),
+                    mesh.is_open(l, k),
+                    &t.bcs.east,
+                    k,
+                    0.5 * mesh.x.width(l),
+                    area,
+                    flux,
+                    false,
+                ),
                 (None, None) => unreachable!("a face has at least one cell"),
             }
         }
@@ -162,7 +205,11 @@ pub fn assemble(mesh: &Mesh, t: &Transport<'_>, time: &TimeTerm<'_>, current: &[
         for i in 0..nx {
             let area = mesh.area_z(i);
             let flux = t.z_flux[k * nx + i];
-            let below = if k == 0 { pz.then_some(nz - 1) } else { Some(k - 1) };
+            let below = if k == 0 {
+                pz.then_some(nz - 1)
+            } else {
+                Some(k - 1)
+            };
             let above = if k == nz { pz.then_some(0) } else { Some(k) };
             match (below, above) {
                 (Some(l), Some(r)) => {
@@ -173,7 +220,10 @@ pub fn assemble(mesh: &Mesh, t: &Transport<'_>, time: &TimeTerm<'_>, current: &[
                         &mut b,
                         current,
                         [mesh.index(i, l), mesh.index(i, r)],
-                        [step(l, nz, false, pz).map(|q| mesh.index(i, q)), step(r, nz, true, pz).map(|q| mesh.index(i, q))],
+                        [
+                            step(l, nz, false, pz).map(|q| mesh.index(i, q)),
+                            step(r, nz, true, pz).map(|q| mesh.index(i, q)),
+                        ],
                         [mesh.is_open(i, l), mesh.is_open(i, r)],
                         dl,
                         dr,
@@ -181,8 +231,32 @@ pub fn assemble(mesh: &Mesh, t: &Transport<'_>, time: &TimeTerm<'_>, current: &[
                         flux,
                     );
                 }
-                (None, Some(r)) => boundary_face(t, &mut a, &mut b, mesh.index(i, r), mesh.is_open(i, r), &t.bcs.south, i, 0.5 * mesh.z.width(r), area, flux, true),
-                (Some(l), None) => boundary_face(t, &mut a, &mut b, mesh.index(i, l), mesh.is_open(i, l), &t.bcs.north, i, 0.5 * mesh.z.width(l), area, flux, false),
+                (None, Some(r)) => boundary_face(
+                    t,
+                    &mut a,
+                    &mut b,
+                    mesh.index(i, r),
+                    mesh.is_open(i, r),
+                    &t.bcs.south,
+                    i,
+                    0.5 * mesh.z.width(r),
+                    area,
+                    flux,
+                    true,
+                ),
+                (Some(l), None) => boundary_face(
+                    t,
+                    &mut a,
+                    &mut b,
+                    mesh.index(i, l),
+                    mesh.is_open(i, l),
+                    &t.bcs.north,
+                    i,
+                    0.5 * mesh.z.width(l),
+                    area,
+                    flux,
+                    false,
+                ),
                 (None, None) => unreachable!("a face has at least one cell"),
             }
         }
@@ -218,13 +292,18 @@ fn interior_face(
     a.add(r, r, d);
     a.add(r, l, -d);
     // Upwind convection, implicit.
-    let (up, down, upup) = if flux >= 0.0 { (l, r, far[0]) } else { (r, l, far[1]) };
+    let (up, down, upup) = if flux >= 0.0 {
+        (l, r, far[0])
+    } else {
+        (r, l, far[1])
+    };
     a.add(l, up, flux);
     a.add(r, up, -flux);
     // TVD deferred correction F (ψ_f − ψ_up) from the current iterate.
     if t.convection == Convection::VanLeer {
         if let Some(uu) = upup {
-            let corr = flux * (tvd_face_value(current[uu], current[up], current[down]) - current[up]);
+            let corr =
+                flux * (tvd_face_value(current[uu], current[up], current[down]) - current[up]);
             b[l] -= corr;
             b[r] += corr;
         }
@@ -282,7 +361,11 @@ mod tests {
     #[test]
     fn harmonic_face_diffusivity_is_exact_for_layers() {
         // Two layers in series, conductances add as resistances: (dl+dr)/(dl/Γl + dr/Γr).
-        approx::assert_relative_eq!(face_diffusivity(1.0, 0.5, 3.0, 0.5), 1.5, max_relative = 1e-15);
+        approx::assert_relative_eq!(
+            face_diffusivity(1.0, 0.5, 3.0, 0.5),
+            1.5,
+            max_relative = 1e-15
+        );
         assert_eq!(face_diffusivity(0.0, 0.5, 3.0, 0.5), 0.0);
     }
 
@@ -292,7 +375,7 @@ mod tests {
         for k in 0..200 {
             let r = -5.0 + 0.05 * k as f64;
             let v = van_leer(r);
-            assert!(v >= 0.0 && v <= 2.0 && v <= (2.0 * r).max(0.0) + 1e-15);
+            assert!((0.0..=2.0).contains(&v) && v <= (2.0 * r).max(0.0) + 1e-15);
         }
         assert_eq!(van_leer(1.0), 1.0);
         // On linear data the face value is the exact midpoint.

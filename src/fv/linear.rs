@@ -45,7 +45,9 @@ impl Assembly {
     pub fn solve(&self, b: &[f64]) -> Result<Vec<f64>, LinearError> {
         let a = SparseColMat::<usize, f64>::try_new_from_triplets(self.n, self.n, &self.entries)
             .map_err(|e| LinearError::Build(format!("{e:?}")))?;
-        let lu = a.sp_lu().map_err(|e| LinearError::Factor(format!("{e:?}")))?;
+        let lu = a
+            .sp_lu()
+            .map_err(|e| LinearError::Factor(format!("{e:?}")))?;
         let rhs = faer::col::Col::from_fn(self.n, |i| b[i]);
         let x = lu.solve(&rhs);
         let out: Vec<f64> = (0..self.n).map(|i| x[i]).collect();

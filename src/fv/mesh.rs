@@ -224,7 +224,10 @@ mod tests {
     #[test]
     fn bad_axes_are_rejected() {
         assert_eq!(Axis::uniform(0.0, 1.0, 0), Err(MeshError::NoCells));
-        assert_eq!(Axis::stretched(0.0, 1.0, 3, -1.0), Err(MeshError::BadRatio(-1.0)));
+        assert_eq!(
+            Axis::stretched(0.0, 1.0, 3, -1.0),
+            Err(MeshError::BadRatio(-1.0))
+        );
         assert!(matches!(
             Axis::from_faces(vec![0.0, 1.0, 1.0]),
             Err(MeshError::NotIncreasing { index: 2 })
@@ -240,13 +243,29 @@ mod tests {
             for i in 0..7 {
                 let (r0, r1, dz) = (r.face(i), r.face(i + 1), z.width(k));
                 // Annulus volume π(r₁² − r₀²)Δz and its lateral/end surfaces.
-                approx::assert_relative_eq!(m.volume(i, k), PI * (r1 * r1 - r0 * r0) * dz, max_relative = 1e-14);
-                approx::assert_relative_eq!(m.area_x(i, k), 2.0 * PI * r0 * dz, max_relative = 1e-14);
-                approx::assert_relative_eq!(m.area_z(i), PI * (r1 * r1 - r0 * r0), max_relative = 1e-14);
+                approx::assert_relative_eq!(
+                    m.volume(i, k),
+                    PI * (r1 * r1 - r0 * r0) * dz,
+                    max_relative = 1e-14
+                );
+                approx::assert_relative_eq!(
+                    m.area_x(i, k),
+                    2.0 * PI * r0 * dz,
+                    max_relative = 1e-14
+                );
+                approx::assert_relative_eq!(
+                    m.area_z(i),
+                    PI * (r1 * r1 - r0 * r0),
+                    max_relative = 1e-14
+                );
             }
         }
         // The cells tile the hollow cylinder π(R₁² − R₀²)H exactly.
-        approx::assert_relative_eq!(m.open_volume(), PI * (4.0 - 0.25) * 5.0, max_relative = 1e-13);
+        approx::assert_relative_eq!(
+            m.open_volume(),
+            PI * (4.0 - 0.25) * 5.0,
+            max_relative = 1e-13
+        );
         // Discrete divergence theorem for a uniform radial field u_r = 1/r (∇·u = 0):
         // outflow minus inflow of each cell vanishes because 2π r Δz · (1/r) is constant.
         for i in 0..7 {

@@ -88,7 +88,9 @@ impl SteadyError {
     /// The residual history up to the failure.
     pub fn history(&self) -> &[f64] {
         match self {
-            SteadyError::NoConvergence { history, .. } | SteadyError::Stalled { history, .. } => history,
+            SteadyError::NoConvergence { history, .. } | SteadyError::Stalled { history, .. } => {
+                history
+            }
             SteadyError::Linear { .. } => &[],
         }
     }
@@ -138,14 +140,22 @@ fn steady_norm(col: &Column<'_>, x: &[f64], w: &mut Work) -> f64 {
             scale: &mut w.s,
         },
     );
-    w.r.iter().zip(&w.s).fold(0.0f64, |a, (r, s)| if r.is_finite() { a.max((r / s).abs()) } else { f64::INFINITY })
+    w.r.iter().zip(&w.s).fold(0.0f64, |a, (r, s)| {
+        if r.is_finite() {
+            a.max((r / s).abs())
+        } else {
+            f64::INFINITY
+        }
+    })
 }
 
 /// Describe the state a failed solve ended in (which bound it ran into).
 pub fn diagnose(col: &Column<'_>, x: &[f64]) -> String {
     let n = col.cells();
     let limit = col.phi_max();
-    let at_limit = (0..n).filter(|&i| x[VARS * i + F] >= limit * (1.0 - 1e-3)).count();
+    let at_limit = (0..n)
+        .filter(|&i| x[VARS * i + F] >= limit * (1.0 - 1e-3))
+        .count();
     let dilute = (0..n).filter(|&i| x[VARS * i + F] <= 1e-3).count();
     let th_max = (0..n).map(|i| x[VARS * i + T]).fold(0.0f64, f64::max);
     let mut parts = Vec::new();
@@ -161,7 +171,10 @@ pub fn diagnose(col: &Column<'_>, x: &[f64]) -> String {
         ));
     }
     if parts.is_empty() {
-        parts.push(format!("closure `{}`: no bound active; max Θ = {th_max:.3e} m²/s²", col.closure.name()));
+        parts.push(format!(
+            "closure `{}`: no bound active; max Θ = {th_max:.3e} m²/s²",
+            col.closure.name()
+        ));
     }
     parts.join("; ")
 }
@@ -206,7 +219,10 @@ pub fn solve_steady(
         jacobian(col, x, &x_old, dt, &mut w);
         // Solve (D J) δ = −D R with the steady+transient residual R at x (= x_old).
         let rhs: Vec<f64> = w.r.iter().zip(&w.s).map(|(r, s)| -r / s).collect();
-        let delta = w.jac.solve(&rhs).map_err(|source| SteadyError::Linear { iteration, source })?;
+        let delta = w
+            .jac
+            .solve(&rhs)
+            .map_err(|source| SteadyError::Linear { iteration, source })?;
         let alpha = step_limit(col, x, &delta);
         for k in 0..m {
             trial[k] = x[k] + alpha * delta[k];
@@ -231,19 +247,31 @@ pub fn solve_steady(
         // SER, with a minimum growth while the residual falls: a slowly decaying physical
         // transient would otherwise hold Δt (and the iteration count) at its pace.
         let ratio = norm / new_norm;
-        dt *= if ratio >= 1.0 { ratio.clamp(MIN_GROWTH, params.dt_growth) } else { ratio.max(0.5) };
+        dt *= if ratio >= 1.0 {
+            ratio.clamp(MIN_GROWTH, params.dt_growth)
+        } else {
+            ratio.max(0.5)
+        };
         norm = new_norm;
         history.push(norm);
         // Stagnation: no progress over a window (a bound holds the state, or a limit cycle).
         if history.len() > STAGNATION_WINDOW {
             let past = history[history.len() - 1 - STAGNATION_WINDOW];
             if norm > 0.999 * past && norm > params.tolerance {
-                observe(&Progress { iteration, residual: norm, pseudo_time: time, state: x });
+                observe(&Progress {
+                    iteration,
+                    residual: norm,
+                    pseudo_time: time,
+                    state: x,
+                });
                 return Err(SteadyError::NoConvergence {
                     iterations: iteration,
                     residual: norm,
                     tolerance: params.tolerance,
-                    diagnosis: format!("the residual stagnated over {STAGNATION_WINDOW} iterations; {}", diagnose(col, x)),
+                    diagnosis: format!(
+                        "the residual stagnated over {STAGNATION_WINDOW} iterations; {}",
+                        diagnose(col, x)
+                    ),
                     history,
                 });
             }
@@ -308,7 +336,12 @@ fn jacobian(col: &Column<'_>, x: &[f64], x_old: &[f64], dt: f64, w: &mut Work) {
     );
     w.jac.clear();
     // Pressure scale for the top-pressure step (taken before the profile is overwritten).
-    let p_ref = w.profile.p.iter().fold(0.0f64, |a, &b| a.max(b.abs())).max(f64::MIN_POSITIVE);
+    let p_ref = w
+        .profile
+        .p
+        .iter()
+        .fold(0.0f64, |a, &b| a.max(b.abs()))
+        .max(f64::MIN_POSITIVE);
     // Typical magnitude of each variable, so a zero entry still gets a sensible step.
     let mut typical = [0.0f64; VARS];
     for i in 0..n {
@@ -322,12 +355,12 @@ fn jacobian(col: &Column<'_>, x: &[f64], x_old: &[f64], dt: f64, w: &mut Work) {
         }
     }
     for colour in 0..3 {
-        for v in 0..VARS {
+        for (v, &scale) in typical.iter().enumerate() {
             w.xp.copy_from_slice(x);
             let mut any = false;
             for i in (colour..n).step_by(3) {
                 let k = VARS * i + v;
-                let h = FD_REL * x[k].abs().max(typical[v]);
+                let h = FD_REL * x[k].abs().max(scale);
                 w.xp[k] = x[k] + h;
                 any = true;
             }
@@ -382,7 +415,8 @@ fn jacobian(col: &Column<'_>, x: &[f64], x_old: &[f64], dt: f64, w: &mut Work) {
         let rho_s = col.closure.material().rho_s;
         for i in 0..n {
             let phi = x[VARS * i + F];
-            w.jac.add(k, VARS * i + F, -col.dm[i] / (rho_s * phi * phi) / w.s[k]);
+            w.jac
+                .add(k, VARS * i + F, -col.dm[i] / (rho_s * phi * phi) / w.s[k]);
         }
     }
 }

@@ -7,7 +7,8 @@
 use crate::fv::mesh::Mesh;
 use std::path::Path;
 use vtkio::model::{
-    Attribute, Attributes, ByteOrder, Coordinates, DataArray, DataSet, ElementType, Extent, IOBuffer, RectilinearGridPiece, Version, Vtk,
+    Attribute, Attributes, ByteOrder, Coordinates, DataArray, DataSet, ElementType, Extent,
+    IOBuffer, RectilinearGridPiece, Version, Vtk,
 };
 
 /// One named cell field: 1 component (scalar) or 3 (vector), cell-major.
@@ -21,14 +22,24 @@ pub struct CellField<'a> {
 #[derive(Debug, thiserror::Error)]
 pub enum VtkError {
     #[error("{path}: field `{name}` has {got} values, the grid needs {want}")]
-    Size { path: String, name: String, got: usize, want: usize },
+    Size {
+        path: String,
+        name: String,
+        got: usize,
+        want: usize,
+    },
     #[error("{path}: {message}")]
     Write { path: String, message: String },
 }
 
 /// Write `fields` on the cells of `mesh` to `path` (must end in `.vtr`).
 /// `title` (provenance) goes into the file header.
-pub fn write_vtr(path: &Path, mesh: &Mesh, fields: &[CellField<'_>], title: &str) -> Result<(), VtkError> {
+pub fn write_vtr(
+    path: &Path,
+    mesh: &Mesh,
+    fields: &[CellField<'_>],
+    title: &str,
+) -> Result<(), VtkError> {
     let (nx, nz) = (mesh.nx(), mesh.nz());
     let name = path.display().to_string();
     let mut cell = Vec::with_capacity(fields.len() + 1);
@@ -71,7 +82,10 @@ pub fn write_vtr(path: &Path, mesh: &Mesh, fields: &[CellField<'_>], title: &str
             y: IOBuffer::F64(vec![0.0, mesh.x.length()]),
             z: IOBuffer::F64(mesh.z.faces().to_vec()),
         },
-        data: Attributes { point: Vec::new(), cell },
+        data: Attributes {
+            point: Vec::new(),
+            cell,
+        },
     };
     let vtk = Vtk {
         version: Version::new((1, 0)),
@@ -93,7 +107,12 @@ mod tests {
 
     #[test]
     fn written_file_reads_back_as_a_rectilinear_grid() {
-        let mesh = Mesh::new(Axis::uniform(0.0, 1.0, 3).unwrap(), Axis::stretched(0.0, 2.0, 4, 1.2).unwrap(), Geometry::Planar).unwrap();
+        let mesh = Mesh::new(
+            Axis::uniform(0.0, 1.0, 3).unwrap(),
+            Axis::stretched(0.0, 2.0, 4, 1.2).unwrap(),
+            Geometry::Planar,
+        )
+        .unwrap();
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("f.vtr");
         let phi: Vec<f64> = (0..12).map(|c| c as f64 * 0.01).collect();
@@ -102,27 +121,51 @@ mod tests {
             &path,
             &mesh,
             &[
-                CellField { name: "phi", components: 1, values: phi.clone() },
-                CellField { name: "velocity", components: 3, values: vel },
+                CellField {
+                    name: "phi",
+                    components: 1,
+                    values: phi.clone(),
+                },
+                CellField {
+                    name: "velocity",
+                    components: 3,
+                    values: vel,
+                },
             ],
             "test",
         )
         .unwrap();
         let back = Vtk::import(&path).unwrap();
-        let DataSet::RectilinearGrid { pieces, .. } = back.data else { panic!("not a rectilinear grid") };
+        let DataSet::RectilinearGrid { pieces, .. } = back.data else {
+            panic!("not a rectilinear grid")
+        };
         let piece = pieces[0].load_piece_data(None).unwrap();
         assert_eq!(piece.extent, Extent::Ranges([0..=3, 0..=1, 0..=4]));
-        let Attribute::DataArray(a) = &piece.data.cell[0] else { panic!() };
+        let Attribute::DataArray(a) = &piece.data.cell[0] else {
+            panic!()
+        };
         assert_eq!(a.name, "phi");
         assert_eq!(piece.data.cell.len(), 3); // phi, velocity, open
         assert_eq!(a.data.clone().into_vec::<f64>().unwrap(), phi);
-        assert_eq!(piece.coords.z.clone().into_vec::<f64>().unwrap(), mesh.z.faces());
+        assert_eq!(
+            piece.coords.z.clone().into_vec::<f64>().unwrap(),
+            mesh.z.faces()
+        );
     }
 
     #[test]
     fn wrong_field_size_is_an_error() {
         let mesh = Mesh::column(Axis::uniform(0.0, 1.0, 4).unwrap(), 1.0);
-        let err = write_vtr(Path::new("x.vtr"), &mesh, &[CellField { name: "phi", components: 1, values: vec![0.0; 3] }], "t");
+        let err = write_vtr(
+            Path::new("x.vtr"),
+            &mesh,
+            &[CellField {
+                name: "phi",
+                components: 1,
+                values: vec![0.0; 3],
+            }],
+            "t",
+        );
         assert!(matches!(err, Err(VtkError::Size { .. })));
     }
 }
