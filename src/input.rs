@@ -15,7 +15,7 @@ pub enum InputError {
     },
     /// TOML syntax, unknown key, unknown model or missing parameter (serde's
     /// message names the key and, for enums, the allowed values).
-    #[error("{}: {}", path.display(), one_line(message))]
+    #[error("{}: {message}", path.display())]
     Parse { path: PathBuf, message: String },
     /// A value outside its allowed range.
     #[error("{}: key `{key}` = {value}: {allowed}", path.display())]
@@ -27,16 +27,20 @@ pub enum InputError {
     },
 }
 
-/// Fold serde/toml's multi-line report (with its source excerpt) into one line.
+/// Fold toml's multi-line report into one line, dropping the source excerpt
+/// (`3 | name = "x`, `  |    ^`) and toml's `in `key`` trailer: the line and
+/// column, or the key, are already in the text.
 fn one_line(message: &str) -> String {
+    let excerpt = |l: &str| {
+        let before_bar = l.split('|').next().unwrap_or("");
+        l.contains('|') && before_bar.trim().chars().all(|c| c.is_ascii_digit())
+    };
     message
         .lines()
         .map(str::trim)
-        .filter(|l| {
-            !l.is_empty() && !l.starts_with('|') && !l.chars().all(|c| c == '^' || c == ' ')
-        })
+        .filter(|l| !l.is_empty() && !excerpt(l) && !l.starts_with("in `"))
         .collect::<Vec<_>>()
-        .join(" ")
+        .join(": ")
 }
 
 /// Read and deserialize a TOML file, mapping every failure to [`InputError`].
@@ -49,13 +53,47 @@ pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Input
 }
 
 /// Deserialize TOML text that came from `path`.
+///
+/// Errors carry the dotted key where serde met them (serde_path_to_error):
+/// tagged enums lose toml's line numbers, the key path is kept.
 pub fn parse_toml<T: serde::de::DeserializeOwned>(
     path: &Path,
     text: &str,
 ) -> Result<T, InputError> {
-    toml::from_str(text).map_err(|e| InputError::Parse {
+    let parse_error = |message: String| InputError::Parse {
         path: path.to_owned(),
-        message: e.to_string(),
+        message,
+    };
+    let de = toml::Deserializer::parse(text).map_err(|e| parse_error(one_line(&e.to_string())))?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let key = e.path().to_string();
+        let inner = one_line(&e.into_inner().to_string());
+        parse_error(if key == "." || key.is_empty() {
+            inner
+        } else {
+            format!("key `{key}`: {inner}")
+        })
+    })
+}
+
+/// Deserialize an already parsed TOML table, naming the key of any error.
+/// (Used after dispatching on a tag by hand, which keeps serde's key path
+/// that an internally tagged enum would lose.)
+pub fn from_table<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    table: toml::Table,
+) -> Result<T, InputError> {
+    serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+        let key = e.path().to_string();
+        let inner = one_line(&e.into_inner().to_string());
+        InputError::Parse {
+            path: path.to_owned(),
+            message: if key == "." || key.is_empty() {
+                inner
+            } else {
+                format!("key `{key}`: {inner}")
+            },
+        }
     })
 }
 

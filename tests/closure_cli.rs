@@ -174,5 +174,5 @@ fn plot_writes_a_figure_with_every_closure() {
     let svg = std::fs::read_to_string(&out_path).unwrap();
     assert!(svg.contains("Garzó–Dufty 1999") && svg.contains("Chialvo–Sundaresan 2013"));
     // Three panels, one curve per closure each.
-    assert_eq!(svg.matches("<polyline").count() >= 6, true);
+    assert!(svg.matches("<polyline").count() >= 6);
 }

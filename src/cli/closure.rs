@@ -101,7 +101,7 @@ pub fn parse_range(spec: &str) -> anyhow::Result<Vec<f64>> {
         [v] => Ok(vec![num(v)?]),
         [a, b, s] => {
             let (a, b, s) = (num(a)?, num(b)?, num(s)?);
-            if !(s > 0.0) || b < a {
+            if s.is_nan() || s <= 0.0 || b < a {
                 bail!("--phi `{spec}`: need start <= stop and step > 0");
             }
             // Inclusive of stop up to rounding: n = floor((b − a)/s + 1e-9).
@@ -131,7 +131,7 @@ fn solve(
 
 fn shear(a: ShearArgs) -> anyhow::Result<()> {
     let file = load(&a.closure, a.e, a.mu)?;
-    if !(a.shear_rate > 0.0) {
+    if a.shear_rate.is_nan() || a.shear_rate <= 0.0 {
         bail!("--shear-rate {}: must be > 0", a.shear_rate);
     }
     let closure = file.build();

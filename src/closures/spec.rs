@@ -11,12 +11,13 @@ use super::radial::RadialModel;
 use super::restitution::RestitutionModel;
 use super::stress_ratio::StressRatioModel;
 use super::{Closure, Material};
-use crate::input::{check_range, read_toml, InputError};
+use crate::input::{check_range, from_table, read_toml, InputError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// The closure a file describes, tagged by `kind`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+/// The closure a file describes, tagged by `kind`. Deserialised by hand
+/// ([`ClosureFile::load`]) so that errors keep their key path.
+#[derive(Clone, Debug, Serialize)]
 #[serde(tag = "kind", rename_all = "kebab-case")]
 pub enum ClosureSpec {
     /// `kind = "kinetic-theory"`: a Garzó–Dufty stack.
@@ -113,7 +114,23 @@ pub struct ClosureFile {
 impl ClosureFile {
     /// Read and validate a closure file.
     pub fn load(path: &Path) -> Result<Self, InputError> {
-        let spec: ClosureSpec = read_toml(path)?;
+        let mut table: toml::Table = read_toml(path)?;
+        let spec = match table.remove("kind") {
+            Some(toml::Value::String(k)) if k == "kinetic-theory" => {
+                ClosureSpec::KineticTheory(from_table(path, table)?)
+            }
+            Some(toml::Value::String(k)) if k == "mu-i" => {
+                ClosureSpec::MuI(from_table(path, table)?)
+            }
+            other => {
+                return Err(InputError::Range {
+                    path: path.to_owned(),
+                    key: "kind".into(),
+                    value: other.map_or_else(|| "(missing)".to_owned(), |v| v.to_string()),
+                    allowed: "expected \"kinetic-theory\" or \"mu-i\"".into(),
+                })
+            }
+        };
         let file = Self {
             path: path.to_owned(),
             spec,

@@ -51,9 +51,9 @@ mod tests {
         let t = std::fs::read_to_string(&p).unwrap();
         assert_eq!(t.matches("<DataSet").count(), 2);
         assert!(t.contains("timestep=\"5e-1\"") && t.contains("file=\"a_1.vtu\""));
-        assert!(
-            !t["<!--".len()..].contains("-- "),
-            "no double hyphen inside the comment"
-        );
+        // XML forbids "--" inside a comment.
+        let start = t.find("<!--").unwrap() + 4;
+        let end = t.find("-->").unwrap();
+        assert!(!t[start..end].contains("--"), "{}", &t[start..end]);
     }
 }
