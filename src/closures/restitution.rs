@@ -31,6 +31,13 @@ pub enum RestitutionModel {
         #[serde(default)]
         scope: Scope,
     },
+    /// Jenkins & Zhang (Phys. Fluids 14, 1228, 2002) for nearly elastic, slightly
+    /// frictional spheres with zero tangential restitution, in SedFoam's form:
+    /// e_eff = e − ½(a1 − a2 b1/b2), see [`jenkins_zhang_loss`].
+    JenkinsZhang {
+        #[serde(default)]
+        scope: Scope,
+    },
 }
 
 fn default_a() -> f64 {
@@ -52,6 +59,7 @@ impl RestitutionModel {
             RestitutionModel::Friction { a, b, .. } => {
                 (e - a * mu * (-b * mu).exp()).max(E_EFF_MIN)
             }
+            RestitutionModel::JenkinsZhang { .. } => (e - jenkins_zhang_loss(e, mu)).max(E_EFF_MIN),
         }
     }
 
@@ -59,9 +67,32 @@ impl RestitutionModel {
     pub fn scope(&self) -> Scope {
         match *self {
             RestitutionModel::Constant => Scope::Everywhere,
-            RestitutionModel::Friction { scope, .. } => scope,
+            RestitutionModel::Friction { scope, .. } | RestitutionModel::JenkinsZhang { scope } => {
+                scope
+            }
         }
     }
+}
+
+/// Jenkins–Zhang (2002) friction loss f(e, μ) = ½(a1 − a2 b1/b2), tangential
+/// restitution β0 = 0, with μ0 = (7/2) μ (1 + e) and A = (π/2) μ0 (1 − (2/π) atan μ0):
+/// a1 = (μ/μ0)[2A + 2μ0²/(1 + μ0²)(1 − 2μ/μ0)],
+/// a2 = (5/2)(μ/μ0)[A + (μ0² − μ0⁴)/(1 + μ0²)²],
+/// b1 = μ²/(1 + μ0²),  b2 = ½(μ/μ0)[A + μ0²/(1 + μ0²)].
+/// For small μ, f → (π/2) μ.
+pub fn jenkins_zhang_loss(e: f64, mu: f64) -> f64 {
+    if mu <= 0.0 {
+        return 0.0;
+    }
+    let m0 = 3.5 * mu * (1.0 + e);
+    let m2 = m0 * m0;
+    let a = std::f64::consts::FRAC_PI_2 * m0 * (1.0 - std::f64::consts::FRAC_2_PI * m0.atan());
+    let r = mu / m0;
+    let a1 = r * (2.0 * a + 2.0 * m2 / (1.0 + m2) * (1.0 - 2.0 * r));
+    let a2 = 2.5 * r * (a + (m2 - m2 * m2) / (1.0 + m2).powi(2));
+    let b1 = mu * mu / (1.0 + m2);
+    let b2 = 0.5 * r * (a + m2 / (1.0 + m2));
+    0.5 * (a1 - a2 * b1 / b2)
 }
 
 /// e_eff inferred from a dilute-regime DEM temperature (seed 000):
@@ -96,6 +127,22 @@ mod tests {
         );
         assert!(m.effective(0.9, 0.3) > m.effective(0.9, 1.0 / 3.0));
         assert!(m.effective(0.9, 0.4) > m.effective(0.9, 1.0 / 3.0));
+    }
+
+    #[test]
+    fn jenkins_zhang_limits() {
+        // Frictionless: no extra loss. Small μ: f = (π/2) μ + O(μ²) (expand a1 for
+        // μ0 → 0; a2 b1/b2 = O(μ²)) — the same slope as the seed fit's 1.5 μ, to 5 %.
+        assert_eq!(jenkins_zhang_loss(0.9, 0.0), 0.0);
+        let mu = 1e-6;
+        assert!((jenkins_zhang_loss(0.9, mu) / mu - std::f64::consts::FRAC_PI_2).abs() < 1e-4);
+        let m = RestitutionModel::JenkinsZhang {
+            scope: Scope::Dissipation,
+        };
+        // Loss is positive and e_eff < e for any friction.
+        for &mu in &[0.05, 0.1, 0.3, 0.5, 1.0] {
+            assert!(m.effective(0.9, mu) < 0.9, "μ = {mu}");
+        }
     }
 
     #[test]
