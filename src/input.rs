@@ -52,28 +52,19 @@ pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Input
     parse_toml(path, &text)
 }
 
-/// Deserialize TOML text that came from `path`.
-///
-/// Errors carry the dotted key where serde met them (serde_path_to_error):
-/// tagged enums lose toml's line numbers, the key path is kept.
+/// Deserialize TOML text that came from `path`: syntax errors carry toml's line
+/// and column, value errors the dotted key (see [`from_table`]).
 pub fn parse_toml<T: serde::de::DeserializeOwned>(
     path: &Path,
     text: &str,
 ) -> Result<T, InputError> {
-    let parse_error = |message: String| InputError::Parse {
-        path: path.to_owned(),
-        message,
-    };
-    let de = toml::Deserializer::parse(text).map_err(|e| parse_error(one_line(&e.to_string())))?;
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let key = e.path().to_string();
-        let inner = one_line(&e.into_inner().to_string());
-        parse_error(if key == "." || key.is_empty() {
-            inner
-        } else {
-            format!("key `{key}`: {inner}")
-        })
-    })
+    let table: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| InputError::Parse {
+            path: path.to_owned(),
+            message: one_line(&e.to_string()),
+        })?;
+    from_table(path, table)
 }
 
 /// Deserialize an already parsed TOML table, naming the key of any error.

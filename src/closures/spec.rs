@@ -225,42 +225,30 @@ impl ClosureFile {
                 if let DissipationLength::JenkinsBerzi { c } = k.dissipation_length {
                     positive("dissipation_length.c", c)?;
                 }
+                if let FrictionalModel::Schaeffer {
+                    friction_angle_deg, ..
+                }
+                | FrictionalModel::SrivastavaSundaresan {
+                    friction_angle_deg, ..
+                } = k.frictional
+                {
+                    let key = "frictional.friction_angle_deg";
+                    check_range(p, key, friction_angle_deg, 0.0, true, 90.0, true)?;
+                }
                 match k.frictional {
                     FrictionalModel::None => {}
-                    FrictionalModel::Schaeffer {
-                        friction_angle_deg,
-                        phi_min,
-                        a,
-                    } => {
-                        check_range(
-                            p,
-                            "frictional.friction_angle_deg",
-                            friction_angle_deg,
-                            0.0,
-                            true,
-                            90.0,
-                            true,
-                        )?;
+                    FrictionalModel::Schaeffer { phi_min, a, .. } => {
                         check_range(p, "frictional.phi_min", phi_min, 0.0, true, 1.0, true)?;
                         nonneg("frictional.a", a)?;
                     }
                     FrictionalModel::SrivastavaSundaresan {
-                        friction_angle_deg,
                         fr,
                         r,
                         s,
                         phi_min,
                         phi_max,
+                        ..
                     } => {
-                        check_range(
-                            p,
-                            "frictional.friction_angle_deg",
-                            friction_angle_deg,
-                            0.0,
-                            true,
-                            90.0,
-                            true,
-                        )?;
                         check_range(p, "frictional.phi_max", phi_max, 0.0, true, 1.0, true)?;
                         check_range(p, "frictional.phi_min", phi_min, 0.0, true, phi_max, true)?;
                         nonneg("frictional.fr", fr)?;
