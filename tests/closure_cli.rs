@@ -85,6 +85,34 @@ fn shear_range_and_formats() {
 }
 
 #[test]
+fn shear_out_file_records_provenance() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("s.json");
+    let out = granflow(&[
+        "closure",
+        "shear",
+        "--closure",
+        "closures/jenkins-berzi.toml",
+        "--phi",
+        "0.5",
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    assert!(v["provenance"]["program"]
+        .as_str()
+        .unwrap()
+        .starts_with("granflow "));
+    assert_eq!(v["closure"]["dissipation_length"]["model"], "jenkins-berzi");
+    assert_eq!(v["states"].as_array().unwrap().len(), 1);
+}
+
+#[test]
 fn phi_at_or_beyond_phi_c_is_a_clear_error() {
     let out = granflow(&[
         "closure",

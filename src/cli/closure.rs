@@ -5,6 +5,7 @@ use crate::closures::simple_shear::{self, ShearState};
 use crate::closures::spec::{ClosureFile, ClosureSpec};
 use crate::closures::Closure;
 use crate::io::plot::{write_figure, Panel, Series};
+use crate::provenance::Provenance;
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
@@ -45,6 +46,10 @@ pub struct ShearArgs {
     pub shear_rate: f64,
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
+    /// Also write the results with their provenance (program, command, closure
+    /// file and parameters) to this JSON file.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -140,6 +145,17 @@ fn shear(a: ShearArgs) -> anyhow::Result<()> {
         .map(|phi| solve(&file, closure.as_ref(), phi, a.shear_rate))
         .collect::<anyhow::Result<Vec<_>>>()?;
     print!("{}", format_states(&states, a.format));
+    if let Some(out) = &a.out {
+        let record = serde_json::json!({
+            "provenance": Provenance::now(),
+            "closure_file": file.path,
+            "closure": closure.parameters(),
+            "shear_rate": a.shear_rate,
+            "states": states,
+        });
+        std::fs::write(out, serde_json::to_string_pretty(&record)? + "\n")
+            .with_context(|| format!("{}: cannot write", out.display()))?;
+    }
     Ok(())
 }
 
