@@ -211,3 +211,89 @@ impl Closure for KineticStack {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn stack(radial: RadialModel, frictional: FrictionalModel) -> KineticStack {
+        KineticStack {
+            name: "t".into(),
+            material: Material {
+                e: 0.8,
+                mu: 0.3,
+                d: 1e-3,
+                rho_s: 2500.0,
+            },
+            radial,
+            gd: GdOptions::default(),
+            restitution: RestitutionModel::JenkinsZhang {
+                scope: Scope::Dissipation,
+            },
+            stress_ratio: StressRatioModel::None,
+            dissipation_length: DissipationLength::None,
+            frictional,
+        }
+    }
+
+    #[test]
+    fn dp_dphi_matches_finite_difference() {
+        // ∂p/∂φ at fixed Θ feeds the pressure correction: check it against a central
+        // difference (h = 1e-7; truncation and round-off both far below 1e-6 relative).
+        let stacks = [
+            stack(RadialModel::CarnahanStarling, FrictionalModel::None),
+            stack(
+                RadialModel::ChialvoSundaresan {
+                    alpha: 0.58,
+                    phi_c: 0.634,
+                    n: 1.5,
+                    linearise_width: 0.01,
+                },
+                FrictionalModel::SrivastavaSundaresan {
+                    friction_angle_deg: 28.5,
+                    fr: 0.05,
+                    r: 2.0,
+                    s: 5.0,
+                    phi_min: 0.5,
+                    phi_max: 0.634,
+                },
+            ),
+        ];
+        for k in &stacks {
+            for &phi in &[0.1, 0.35, 0.55, 0.6] {
+                let at = |phi: f64| LocalState {
+                    phi,
+                    theta: 0.01,
+                    shear_rate: 10.0,
+                    ..Default::default()
+                };
+                let h = 1e-7;
+                let fd = (k.response(&at(phi + h)).pressure - k.response(&at(phi - h)).pressure)
+                    / (2.0 * h);
+                assert_relative_eq!(k.response(&at(phi)).dp_dphi, fd, max_relative = 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn seed_delta_keeps_the_steady_temperature() {
+        // δ1 = δ2 (seed 000): τ and Γ scale alike, so the energy balance γ̇τ = Γ has the
+        // same root with and without the correction, while τ/p becomes η(I).
+        let mut k = stack(RadialModel::CarnahanStarling, FrictionalModel::None);
+        let base = crate::closures::simple_shear::at_phi(&k, 0.4, 1.0).unwrap();
+        k.stress_ratio = StressRatioModel::Seed {
+            eta_s: 0.3,
+            alpha2: 0.4,
+            i0: 0.3,
+        };
+        let corrected = crate::closures::simple_shear::at_phi(&k, 0.4, 1.0).unwrap();
+        assert_relative_eq!(
+            base.theta_star.unwrap(),
+            corrected.theta_star.unwrap(),
+            max_relative = 1e-9
+        );
+        let eta = stress_ratio::seed_eta(corrected.inertial_number, 0.3, 0.4, 0.3);
+        assert_relative_eq!(corrected.stress_ratio, eta, max_relative = 1e-9);
+    }
+}
