@@ -273,4 +273,32 @@ mod tests {
         assert_relative_eq!(c_star_hcs(0.9), expect, max_relative = 1e-14);
         assert_eq!(c_star_hcs(1.0), 0.0);
     }
+
+    #[test]
+    fn zeta_u_tends_to_lun_et_al_near_elastic() {
+        // Lun, Savage, Jeffrey & Chepurniy (JFM 140, 223, 1984) have the ∇·u part of the
+        // dissipation −3(1 − e²) ρ_s φ² g0 Θ ∇·u, i.e. ζ_U = −2(1 − e²) φ χ. GD99's ζ_U
+        // agrees to leading order in (1 − e): the c_D correction is one order higher.
+        for &phi in &[0.1, 0.3, 0.5] {
+            let chi = carnahan_starling(phi);
+            let mut last = f64::INFINITY;
+            for &e in &[0.9, 0.99, 0.999] {
+                let c = coefficients(
+                    phi,
+                    e,
+                    chi,
+                    carnahan_starling_prime(phi),
+                    GdOptions::default(),
+                );
+                let lun = -2.0 * (1.0 - e * e) * phi * chi;
+                let rel = (c.zeta_u / lun - 1.0).abs();
+                assert!(
+                    rel < last,
+                    "φ = {phi}, e = {e}: relative gap {rel} did not shrink"
+                );
+                last = rel;
+            }
+            assert!(last < 1e-2, "φ = {phi}: {last}");
+        }
+    }
 }
