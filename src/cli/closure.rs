@@ -5,6 +5,7 @@ use crate::closures::simple_shear::{self, ShearState};
 use crate::closures::spec::{ClosureFile, ClosureSpec};
 use crate::closures::Closure;
 use crate::io::plot::{write_figure, Panel, Series};
+use crate::provenance::Provenance;
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
@@ -45,6 +46,10 @@ pub struct ShearArgs {
     pub shear_rate: f64,
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
+    /// Also write the results with their provenance (program, command, closure
+    /// file and parameters) to this JSON file.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -101,7 +106,7 @@ pub fn parse_range(spec: &str) -> anyhow::Result<Vec<f64>> {
         [v] => Ok(vec![num(v)?]),
         [a, b, s] => {
             let (a, b, s) = (num(a)?, num(b)?, num(s)?);
-            if !(s > 0.0) || b < a {
+            if s.is_nan() || s <= 0.0 || b < a {
                 bail!("--phi `{spec}`: need start <= stop and step > 0");
             }
             // Inclusive of stop up to rounding: n = floor((b − a)/s + 1e-9).
@@ -131,7 +136,7 @@ fn solve(
 
 fn shear(a: ShearArgs) -> anyhow::Result<()> {
     let file = load(&a.closure, a.e, a.mu)?;
-    if !(a.shear_rate > 0.0) {
+    if a.shear_rate.is_nan() || a.shear_rate <= 0.0 {
         bail!("--shear-rate {}: must be > 0", a.shear_rate);
     }
     let closure = file.build();
@@ -140,6 +145,17 @@ fn shear(a: ShearArgs) -> anyhow::Result<()> {
         .map(|phi| solve(&file, closure.as_ref(), phi, a.shear_rate))
         .collect::<anyhow::Result<Vec<_>>>()?;
     print!("{}", format_states(&states, a.format));
+    if let Some(out) = &a.out {
+        let record = serde_json::json!({
+            "provenance": Provenance::now(),
+            "closure_file": file.path,
+            "closure": closure.parameters(),
+            "shear_rate": a.shear_rate,
+            "states": states,
+        });
+        std::fs::write(out, serde_json::to_string_pretty(&record)? + "\n")
+            .with_context(|| format!("{}: cannot write", out.display()))?;
+    }
     Ok(())
 }
 
