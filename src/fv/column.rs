@@ -99,6 +99,9 @@ pub struct Profile {
     pub slip_work: [f64; 2],
     /// Top pressure [Pa].
     pub p_top: f64,
+    /// Cell conductivities κ and κ_φ (work arrays of the heat flux).
+    pub kappa: Vec<f64>,
+    pub kappa_phi: Vec<f64>,
 }
 
 /// Residual rows and their magnitudes (for the scaled norm).
@@ -216,10 +219,14 @@ impl Column<'_> {
                 0.0
             }
         };
-        let mut walls = vec![(0usize, 0usize, self.bottom, interior_grad(0))];
-        if let TopBc::Wall(w) = self.top {
-            walls.push((n - 1, n, w, interior_grad(n - 1)));
-        }
+        // (cell, face, wall, interior gradient) of the bottom and, if any, the top wall
+        // (a fixed array: no allocation per residual evaluation).
+        let bottom = (0usize, 0usize, self.bottom, interior_grad(0));
+        let (walls_all, count) = match self.top {
+            TopBc::Wall(w) => ([bottom, (n - 1, n, w, interior_grad(n - 1))], 2),
+            TopBc::FreeSurface => ([bottom, bottom], 1),
+        };
+        let walls = &walls_all[..count];
         for (slot, &(c, face, wall, g_int)) in walls.iter().enumerate() {
             let (phi, theta, u) = (out.phi[c], out.theta[c], out.u[c]);
             let dist = 0.5 * out.dz[c];
@@ -260,8 +267,11 @@ impl Column<'_> {
         }
 
         // Cell closure responses: shear rate, pressure, conductivities, dissipation.
-        let mut kappa = vec![0.0; n];
-        let mut kappa_phi = vec![0.0; n];
+        let (kappa, kappa_phi) = (&mut out.kappa, &mut out.kappa_phi);
+        for v in [&mut *kappa, &mut *kappa_phi] {
+            v.clear();
+            v.resize(n, 0.0);
+        }
         for i in 0..n {
             out.shear_rate[i] = 0.5 * (out.grad_face[i].abs() + out.grad_face[i + 1].abs());
             out.tau[i] = 0.5 * (out.tau_face[i] + out.tau_face[i + 1]);
