@@ -79,6 +79,29 @@ fn mu_i_chute_case_writes_the_bagnold_profile() {
 }
 
 #[test]
+fn dilatant_mu_i_chute_is_uniform_at_phi_of_i_theta() {
+    // φ(I) = 0.6 − 0.2 I (tests/fv_cases/mu-i-dilatant.closure.toml); I = I_θ everywhere in the
+    // steady layer, so φ = 0.6 − 0.2 I_θ uniformly and u is the Bagnold profile at that φ.
+    let dir = tempfile::tempdir().unwrap();
+    let outcome = run_case(&repo("tests/fv_cases/mu-i-dilatant.toml"), &opts(dir.path(), &[])).unwrap();
+    assert!(outcome.failure.is_none(), "{:?}", outcome.failure);
+    let th = 25f64.to_radians();
+    let i_theta = 0.279 * (th.tan() - 0.38186) / (0.64347 - th.tan());
+    // The cell I is built from the mean of its two face shear rates and the centre pressure,
+    // which differs from I_θ at O(Δz²) (γ̇ ∝ √(h − z) is curved): 1.5e-7 measured in the bulk.
+    // The top cell is excluded: its upper face is the free surface, where γ̇ → 0 like √(h − z),
+    // so its face-mean γ̇ (and I) is an O(1) underestimate of the √-singular profile there.
+    let n = outcome.table.phi.len();
+    for &phi in &outcome.table.phi[..n - 1] {
+        approx::assert_relative_eq!(phi, 0.6 - 0.2 * i_theta, max_relative = 1e-4);
+    }
+    let err = outcome.summary["checks"]["bagnold"]["max_relative_error"].as_f64().unwrap();
+    // 4.8e-5 for the incompressible layer at 100 cells; the top cell's denser φ adds to it
+    // (1.8e-4 measured).
+    assert!(err < 5e-4, "{err}");
+}
+
+#[test]
 fn vtk_series_reads_back() {
     let dir = tempfile::tempdir().unwrap();
     run_case(

@@ -360,7 +360,12 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
 fn checks(case: &CaseFile, col: &Column<'_>, prof: &Profile) -> serde_json::Value {
     let n = col.cells();
     if let Some(c) = &case.chute {
-        if let (Some(phi), SlipBc::NoSlip) = (col.phi_rheology, c.base.slip) {
+        // The fixed φ of an incompressible rheology, or the (uniform, since I = I_θ) φ(I) of a
+        // dilatant one.
+        let rheology_phi = col
+            .phi_rheology
+            .or_else(|| (col.closure.kind() == ClosureKind::Rheology).then(|| prof.phi.iter().sum::<f64>() / n as f64));
+        if let (Some(phi), SlipBc::NoSlip) = (rheology_phi, c.base.slip) {
             if let Some(b) = chute::Bagnold::for_column(col, phi) {
                 let scale = b.velocity(b.depth);
                 let err = (0..n)
