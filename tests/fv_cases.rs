@@ -88,12 +88,15 @@ fn dilatant_mu_i_chute_is_uniform_at_phi_of_i_theta() {
     let th = 25f64.to_radians();
     let i_theta = 0.279 * (th.tan() - 0.38186) / (0.64347 - th.tan());
     // The cell I is built from the mean of its two face shear rates and the centre pressure,
-    // which differs from I_θ at O(Δz²) (γ̇ ∝ √(h − z) is curved): 1.5e-7 measured in the bulk.
-    // The top cell is excluded: its upper face is the free surface, where γ̇ → 0 like √(h − z),
-    // so its face-mean γ̇ (and I) is an O(1) underestimate of the √-singular profile there.
+    // which differs from I_θ at O(Δz²) where γ̇ ∝ √(h − z) is smooth: 1.5e-7 measured in the
+    // bulk. Towards the free surface γ̇'s curvature grows like (h − z)^{−3/2}, so the cells
+    // next to it deviate more (6.7e-4 in the last-but-one cell, 1.4 % in the top cell, whose
+    // upper face has γ̇ = 0); the top cell is left out.
     let n = outcome.table.phi.len();
-    for &phi in &outcome.table.phi[..n - 1] {
-        approx::assert_relative_eq!(phi, 0.6 - 0.2 * i_theta, max_relative = 1e-4);
+    let want = 0.6 - 0.2 * i_theta;
+    for (k, &phi) in outcome.table.phi[..n - 1].iter().enumerate() {
+        let tol = if k < 9 * n / 10 { 1e-5 } else { 1e-3 };
+        approx::assert_relative_eq!(phi, want, max_relative = tol);
     }
     let err = outcome.summary["checks"]["bagnold"]["max_relative_error"].as_f64().unwrap();
     // 4.8e-5 for the incompressible layer at 100 cells; the top cell's denser φ adds to it
