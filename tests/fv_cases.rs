@@ -87,16 +87,15 @@ fn dilatant_mu_i_chute_is_uniform_at_phi_of_i_theta() {
     assert!(outcome.failure.is_none(), "{:?}", outcome.failure);
     let th = 25f64.to_radians();
     let i_theta = 0.279 * (th.tan() - 0.38186) / (0.64347 - th.tan());
-    // The cell I is built from the mean of its two face shear rates and the centre pressure,
-    // which differs from I_θ at O(Δz²) where γ̇ ∝ √(h − z) is smooth: 1.5e-7 measured in the
-    // bulk. Towards the free surface γ̇'s curvature grows like (h − z)^{−3/2}, so the cells
-    // next to it deviate more (6.7e-4 in the last-but-one cell, 1.4 % in the top cell, whose
-    // upper face has γ̇ = 0); the top cell is left out.
+    // The cell I is built from the mean of its two face shear rates and the centre pressure;
+    // with γ̇ ∝ √(h − z) that differs from I_θ by O((Δz/(h − z))²): measured 1.5e-7 at the
+    // base, 1.6e-5 ten cells below the surface, 6.7e-4 in the last-but-one cell, i.e.
+    // ≈ 1.6e-3/m² at m cells from the surface. The top cell (its upper face has γ̇ = 0) is left out.
     let n = outcome.table.phi.len();
     let want = 0.6 - 0.2 * i_theta;
     for (k, &phi) in outcome.table.phi[..n - 1].iter().enumerate() {
-        let tol = if k < 9 * n / 10 { 1e-5 } else { 1e-3 };
-        approx::assert_relative_eq!(phi, want, max_relative = tol);
+        let tol = 3e-3 / ((n - k) as f64).powi(2);
+        assert!((phi - want).abs() < tol * want, "cell {k}: φ = {phi}, want {want}");
     }
     let err = outcome.summary["checks"]["bagnold"]["max_relative_error"].as_f64().unwrap();
     // 4.8e-5 for the incompressible layer at 100 cells; the top cell's denser φ adds to it
