@@ -83,7 +83,11 @@ fn dilatant_mu_i_chute_is_uniform_at_phi_of_i_theta() {
     // φ(I) = 0.6 − 0.2 I (tests/fv_cases/mu-i-dilatant.closure.toml); I = I_θ everywhere in the
     // steady layer, so φ = 0.6 − 0.2 I_θ uniformly and u is the Bagnold profile at that φ.
     let dir = tempfile::tempdir().unwrap();
-    let outcome = run_case(&repo("tests/fv_cases/mu-i-dilatant.toml"), &opts(dir.path(), &[])).unwrap();
+    let outcome = run_case(
+        &repo("tests/fv_cases/mu-i-dilatant.toml"),
+        &opts(dir.path(), &[]),
+    )
+    .unwrap();
     assert!(outcome.failure.is_none(), "{:?}", outcome.failure);
     let th = 25f64.to_radians();
     let i_theta = 0.279 * (th.tan() - 0.38186) / (0.64347 - th.tan());
@@ -95,9 +99,14 @@ fn dilatant_mu_i_chute_is_uniform_at_phi_of_i_theta() {
     let want = 0.6 - 0.2 * i_theta;
     for (k, &phi) in outcome.table.phi[..n - 1].iter().enumerate() {
         let tol = 3e-3 / ((n - k) as f64).powi(2);
-        assert!((phi - want).abs() < tol * want, "cell {k}: φ = {phi}, want {want}");
+        assert!(
+            (phi - want).abs() < tol * want,
+            "cell {k}: φ = {phi}, want {want}"
+        );
     }
-    let err = outcome.summary["checks"]["bagnold"]["max_relative_error"].as_f64().unwrap();
+    let err = outcome.summary["checks"]["bagnold"]["max_relative_error"]
+        .as_f64()
+        .unwrap();
     // 4.8e-5 for the incompressible layer at 100 cells; the top cell's denser φ adds to it
     // (1.8e-4 measured).
     assert!(err < 5e-4, "{err}");

@@ -362,9 +362,10 @@ fn checks(case: &CaseFile, col: &Column<'_>, prof: &Profile) -> serde_json::Valu
     if let Some(c) = &case.chute {
         // The fixed φ of an incompressible rheology, or the (uniform, since I = I_θ) φ(I) of a
         // dilatant one.
-        let rheology_phi = col
-            .phi_rheology
-            .or_else(|| (col.closure.kind() == ClosureKind::Rheology).then(|| prof.phi.iter().sum::<f64>() / n as f64));
+        let rheology_phi = col.phi_rheology.or_else(|| {
+            (col.closure.kind() == ClosureKind::Rheology)
+                .then(|| prof.phi.iter().sum::<f64>() / n as f64)
+        });
         if let (Some(phi), SlipBc::NoSlip) = (rheology_phi, c.base.slip) {
             if let Some(b) = chute::Bagnold::for_column(col, phi) {
                 let scale = b.velocity(b.depth);

@@ -16,7 +16,7 @@ pub struct RunArgs {
     /// Override a case-file key (dotted, value parsed as TOML), e.g. `--set chute.angle_deg=24`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// Output folder (default: runs/<case file name>).
+    /// Output folder (default: out/<case file name>).
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
@@ -41,7 +41,7 @@ fn default_out(case: &Path) -> PathBuf {
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "case".into());
-    Path::new("runs").join(stem)
+    Path::new("out").join(stem)
 }
 
 pub fn run(a: RunArgs) -> anyhow::Result<()> {
