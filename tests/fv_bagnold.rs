@@ -21,9 +21,10 @@ fn bagnold_error(n: usize) -> (f64, f64) {
             .unwrap();
     let d = closure.material().d;
     // The layer is statically determinate (τ = tanθ·p on every face), so the initial guess,
-    // which inverts μ(I) face by face and integrates γ̇, is already the discrete solution;
-    // the solver only confirms it (scaled residual below tolerance). Newton from a poor
-    // μ(I) start is not robust yet (validation/fv/README.md).
+    // which inverts μ(I) face by face and integrates γ̇, is already the discrete solution.
+    // Start instead from a layer 10 % slower everywhere, so the pseudo-time Newton iteration
+    // (not the guess) produces the profile. (From u = 0, inside the viscosity cap of the
+    // regularised law, the iteration does not converge: validation/fv/README.md.)
     let (phi, h, g, theta) = (0.6, 20.0 * d, 9.81, 25f64.to_radians());
     let mass = closure.material().rho_s * phi * h;
     let col = Column {
@@ -41,8 +42,11 @@ fn bagnold_error(n: usize) -> (f64, f64) {
         phi_rheology: Some(phi),
     };
     let mut x = col.initial_guess();
+    for i in 0..n {
+        x[3 * i] *= 0.9;
+    }
     let info = solve_steady(&col, &mut x, 1.0, &SteadyParams::default(), &mut |_| {}).unwrap();
-    assert!(info.residual < 1e-9, "{info:?}");
+    assert!(info.residual < 1e-9 && info.iterations > 5, "{info:?}");
     let mut prof = Profile::default();
     col.profile(&x, &mut prof);
     let i_theta = I0 * (theta.tan() - MU_S) / (MU_2 - theta.tan());
