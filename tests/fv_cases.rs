@@ -113,6 +113,40 @@ fn dilatant_mu_i_chute_is_uniform_at_phi_of_i_theta() {
 }
 
 #[test]
+fn dilatant_mu_i_couette_is_homogeneous_and_overrides_reach_the_closure() {
+    let dir = tempfile::tempdir().unwrap();
+    let outcome = run_case(
+        &repo("tests/fv_cases/couette-mu-i-dilatant.toml"),
+        &opts(dir.path(), &[]),
+    )
+    .unwrap();
+    assert!(outcome.failure.is_none(), "{:?}", outcome.failure);
+    let h = &outcome.summary["checks"]["homogeneous_shear"];
+    // Exact: homogeneous shear at φ = 0.58, γ̇ = 0.1 (closures::simple_shear through φ(I)):
+    // I = 0.1, p = 1, τ = μ(0.1) p.
+    assert!(
+        h["pressure_relative_error"].as_f64().unwrap() < 1e-10,
+        "{h}"
+    );
+    assert!(
+        h["shear_stress_relative_error"].as_f64().unwrap() < 1e-10,
+        "{h}"
+    );
+    approx::assert_relative_eq!(
+        h["reference"]["inertial_number"].as_f64().unwrap(),
+        0.1,
+        max_relative = 1e-10
+    );
+    // closure_overrides were applied through a copy of the closure file in the run folder.
+    let used = std::fs::read_to_string(dir.path().join("closure.toml")).unwrap();
+    assert!(used.contains("rho_s = 1.0"), "{used}");
+    assert_eq!(
+        outcome.summary["closure"]["parameters"]["material"]["d"],
+        1.0
+    );
+}
+
+#[test]
 fn vtk_series_reads_back() {
     let dir = tempfile::tempdir().unwrap();
     run_case(

@@ -465,7 +465,20 @@ impl Column<'_> {
             } else {
                 self.balance_theta(phi, shear.abs()).unwrap_or(1.0)
             };
-            let p_mean = self.state(phi, theta, shear.abs(), 0.0).pressure;
+            let p_mean = match kind {
+                // A dilatant rheology fixes p through I(φ): φ(I) = φ ⇒ p = ρ_s (γ̇ d / I)².
+                ClosureKind::Rheology => {
+                    let m = self.closure.material();
+                    bisect_log(
+                        |i| phi - self.closure.dilatancy_phi(i).unwrap_or(phi),
+                        1e-9,
+                        1e3,
+                    )
+                    .map(|i| m.rho_s * (shear.abs() * m.d / i).powi(2))
+                    .unwrap_or(0.0)
+                }
+                _ => self.state(phi, theta, shear.abs(), 0.0).pressure,
+            };
             let mut z = 0.0;
             for i in 0..n {
                 let dz = self.dm[i] / (rho_s * phi);
