@@ -9,6 +9,7 @@
 //! - [`fv`]: the finite-volume solver for mass, momentum and granular temperature.
 //! - [`cli`]: the command-line front end used by the `granflow` binary.
 
+pub mod cases;
 pub mod cli;
 pub mod closures;
 pub mod dem;

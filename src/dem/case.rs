@@ -6,7 +6,7 @@ use super::contact::{
     HistoryRotation, NormalDamping, NormalLaw,
 };
 use super::spin::particle_volume;
-use crate::input::{check_range, parse_toml, InputError};
+use crate::input::{check_range, from_table, parse_toml, InputError};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -239,11 +239,7 @@ pub fn load_case(path: &Path, sets: &[String]) -> Result<DemCase, InputError> {
     } else {
         let mut table: toml::Table = parse_toml(path, &text)?;
         apply_overrides(path, &mut table, sets)?;
-        let merged = toml::to_string(&table).map_err(|e| InputError::Parse {
-            path: path.to_owned(),
-            message: e.to_string(),
-        })?;
-        parse_toml(path, &merged)?
+        from_table(path, table)?
     };
     case.validate(path)?;
     Ok(case)

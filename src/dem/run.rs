@@ -213,6 +213,8 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
     );
     bar.set_position(cell.step);
     let mut vtk_entries: Vec<(f64, String)> = Vec::new();
+    let prov = crate::provenance::Provenance::now();
+    let pvd_comment = format!("{} DEM particles: {}", prov.program, prov.command.join(" "));
     let ck_path = out.join("checkpoint.json");
     let start_step = cell.step;
     let t_run = Instant::now();
@@ -260,7 +262,7 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
                 },
             )?;
             vtk_entries.push((cell.time(), format!("vtk/{name}")));
-            write_pvd(&out.join("particles.pvd"), &vtk_entries)?;
+            write_pvd(&out.join("particles.pvd"), &vtk_entries, &pvd_comment)?;
         }
         if case.output.checkpoint_every > 0 && next % case.output.checkpoint_every == 0 {
             Checkpoint::capture(

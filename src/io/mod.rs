@@ -1,4 +1,6 @@
-//! Output writers (CSV, JSON, VTK, plots).
+//! Output writers: figures, ParaView collections (VTK writers live beside them).
 
+pub mod plot;
 pub mod pvd;
+pub mod vtk_grid;
 pub mod vtk_particles;
