@@ -88,6 +88,69 @@ pub fn from_table<T: serde::de::DeserializeOwned>(
     })
 }
 
+/// Parse `value` as a TOML value; a bare word that is not TOML is a string.
+fn parse_value(value: &str) -> toml::Value {
+    match toml::from_str::<toml::Table>(&format!("v = {value}")) {
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or_else(|| toml::Value::String(value.to_owned())),
+        Err(_) => toml::Value::String(value.to_owned()),
+    }
+}
+
+/// Set the dotted `key` of `table` to `value`, creating tables on the way.
+pub fn set_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), String> {
+    let mut parts: Vec<&str> = key.split('.').collect();
+    let last = parts
+        .pop()
+        .filter(|s| !s.is_empty())
+        .ok_or_else(|| format!("empty key in `{key}`"))?;
+    let mut t = table;
+    for p in parts {
+        let entry = t
+            .entry(p.to_owned())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = entry
+            .as_table_mut()
+            .ok_or_else(|| format!("`{p}` in `{key}` is not a table"))?;
+    }
+    t.insert(last.to_owned(), value);
+    Ok(())
+}
+
+/// Apply command-line `KEY=VALUE` overrides (`--set`, dotted keys, values parsed
+/// as TOML, a bare word taken as a string) to a parsed TOML table.
+pub fn apply_overrides(
+    path: &Path,
+    table: &mut toml::Table,
+    sets: &[String],
+) -> Result<(), InputError> {
+    for s in sets {
+        let (key, value) = s.split_once('=').ok_or_else(|| InputError::Parse {
+            path: path.to_owned(),
+            message: format!("--set `{s}`: expected KEY=VALUE"),
+        })?;
+        set_dotted(table, key.trim(), parse_value(value.trim())).map_err(|message| {
+            InputError::Parse {
+                path: path.to_owned(),
+                message: format!("--set `{s}`: {message}"),
+            }
+        })?;
+    }
+    Ok(())
+}
+
+/// Read a TOML file, apply `--set` overrides, deserialize (the overridden keys are
+/// validated exactly like keys written in the file).
+pub fn read_toml_with_overrides<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    sets: &[String],
+) -> Result<T, InputError> {
+    let mut table: toml::Table = read_toml(path)?;
+    apply_overrides(path, &mut table, sets)?;
+    from_table(path, table)
+}
+
 /// Check `lo <= value <= hi` (bounds given as closed/open by `lo_open`/`hi_open`).
 pub fn check_range(
     path: &Path,
@@ -111,4 +174,32 @@ pub fn check_range(
         value: value.to_string(),
         allowed: format!("allowed range is {lb}{lo}, {hi}{rb}"),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dotted_overrides_parse_toml_values_and_bare_words() {
+        let mut t: toml::Table = toml::from_str("[chute]\nangle_deg = 25.0\n").unwrap();
+        apply_overrides(
+            Path::new("c.toml"),
+            &mut t,
+            &[
+                "chute.angle_deg=27.5".into(),
+                "chute.base.slip.model=no-slip".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(t["chute"]["angle_deg"].as_float(), Some(27.5));
+        assert_eq!(
+            t["chute"]["base"]["slip"]["model"].as_str(),
+            Some("no-slip")
+        );
+        assert!(apply_overrides(Path::new("c.toml"), &mut t, &["novalue".into()]).is_err());
+        assert!(
+            apply_overrides(Path::new("c.toml"), &mut t, &["chute.angle_deg.x=1".into()]).is_err()
+        );
+    }
 }

@@ -85,7 +85,7 @@ fn unknown_keys_and_bad_overrides_are_named() {
     let m = error_of("mu = 0.5", "mu = 0.5", &["run.dtt=1e-4"]);
     assert!(m.contains("dtt"), "{m}");
     let m = error_of("mu = 0.5", "mu = 0.5", &["run.dt"]);
-    assert!(m.contains("key=value"), "{m}");
+    assert!(m.contains("KEY=VALUE"), "{m}");
     let m = error_of("mode = \"steady\"", "mode = \"wobbly\"", &[]);
     assert!(m.contains("wobbly") && m.contains("oscillatory"), "{m}");
 }

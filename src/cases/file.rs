@@ -2,7 +2,7 @@
 //! overrides and range checks that name the file, the key and the range.
 
 use crate::fv::boundary::{EnergyBc, SlipBc, WallBc};
-use crate::input::{check_range, parse_toml, InputError};
+use crate::input::{check_range, read_toml_with_overrides, InputError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -120,71 +120,10 @@ impl Default for SolverSpec {
     }
 }
 
-/// Parse `value` as a TOML value; a bare word that is not TOML is a string.
-fn parse_value(value: &str) -> toml::Value {
-    match toml::from_str::<toml::Table>(&format!("v = {value}")) {
-        Ok(mut t) => t
-            .remove("v")
-            .unwrap_or_else(|| toml::Value::String(value.to_owned())),
-        Err(_) => toml::Value::String(value.to_owned()),
-    }
-}
-
-/// Set the dotted `key` of `table` to `value`, creating tables on the way.
-pub fn set_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), String> {
-    let mut parts: Vec<&str> = key.split('.').collect();
-    let last = parts
-        .pop()
-        .filter(|s| !s.is_empty())
-        .ok_or_else(|| format!("empty key in `{key}`"))?;
-    let mut t = table;
-    for p in parts {
-        let entry = t
-            .entry(p.to_owned())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        t = entry
-            .as_table_mut()
-            .ok_or_else(|| format!("`{p}` in `{key}` is not a table"))?;
-    }
-    t.insert(last.to_owned(), value);
-    Ok(())
-}
-
-/// Apply `KEY=VALUE` overrides to a parsed TOML table.
-pub fn apply_overrides(
-    path: &Path,
-    table: &mut toml::Table,
-    sets: &[String],
-) -> Result<(), InputError> {
-    for s in sets {
-        let (key, value) = s.split_once('=').ok_or_else(|| InputError::Parse {
-            path: path.to_owned(),
-            message: format!("--set `{s}`: expected KEY=VALUE"),
-        })?;
-        set_dotted(table, key.trim(), parse_value(value.trim())).map_err(|message| {
-            InputError::Parse {
-                path: path.to_owned(),
-                message: format!("--set `{s}`: {message}"),
-            }
-        })?;
-    }
-    Ok(())
-}
-
 impl CaseFile {
     /// Read a case file, apply `--set` overrides, validate.
     pub fn load(path: &Path, sets: &[String]) -> Result<Self, InputError> {
-        let text = std::fs::read_to_string(path).map_err(|source| InputError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
-        let mut table: toml::Table = parse_toml(path, &text)?;
-        apply_overrides(path, &mut table, sets)?;
-        let text = toml::to_string(&table).map_err(|e| InputError::Parse {
-            path: path.to_owned(),
-            message: e.to_string(),
-        })?;
-        let case: CaseFile = parse_toml(path, &text)?;
+        let case: CaseFile = read_toml_with_overrides(path, sets)?;
         case.validate(path)?;
         Ok(case)
     }
@@ -346,29 +285,4 @@ fn check_wall(path: &Path, key: &str, w: &WallBc) -> Result<(), InputError> {
         )?;
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn dotted_overrides_parse_toml_values_and_bare_words() {
-        let mut t: toml::Table = toml::from_str("[chute]\nangle_deg = 25.0\n").unwrap();
-        apply_overrides(
-            Path::new("c.toml"),
-            &mut t,
-            &[
-                "chute.angle_deg=27.5".into(),
-                "chute.base.slip.model=no-slip".into(),
-            ],
-        )
-        .unwrap();
-        assert_eq!(t["chute"]["angle_deg"].as_float(), Some(27.5));
-        assert_eq!(
-            t["chute"]["base"]["slip"]["model"].as_str(),
-            Some("no-slip")
-        );
-        assert!(apply_overrides(Path::new("c.toml"), &mut t, &["novalue".into()]).is_err());
-    }
 }

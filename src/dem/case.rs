@@ -6,7 +6,7 @@ use super::contact::{
     HistoryRotation, NormalDamping, NormalLaw,
 };
 use super::spin::particle_volume;
-use crate::input::{check_range, from_table, parse_toml, InputError};
+use crate::input::{check_range, read_toml_with_overrides, InputError};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -186,61 +186,9 @@ pub struct OutputSpec {
     pub checkpoint_every: u64,
 }
 
-/// Apply `key=value` overrides (dotted keys, TOML values; a value that is not valid TOML is
-/// taken as a string) to a parsed case table.
-pub fn apply_overrides(
-    path: &Path,
-    table: &mut toml::Table,
-    sets: &[String],
-) -> Result<(), InputError> {
-    for kv in sets {
-        let Some((key, value)) = kv.split_once('=') else {
-            return Err(InputError::Parse {
-                path: path.to_owned(),
-                message: format!("--set `{kv}`: expected key=value"),
-            });
-        };
-        let key = key.trim();
-        let parsed: toml::Value = match format!("v = {}", value.trim()).parse::<toml::Table>() {
-            Ok(mut t) => t
-                .remove("v")
-                .unwrap_or(toml::Value::String(value.to_owned())),
-            Err(_) => toml::Value::String(value.trim().to_owned()),
-        };
-        let parts: Vec<&str> = key.split('.').collect();
-        let mut t = &mut *table;
-        for part in &parts[..parts.len() - 1] {
-            let entry = t
-                .entry(part.to_string())
-                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-            t = match entry {
-                toml::Value::Table(tt) => tt,
-                _ => {
-                    return Err(InputError::Parse {
-                        path: path.to_owned(),
-                        message: format!("--set `{kv}`: `{part}` is not a table"),
-                    })
-                }
-            };
-        }
-        t.insert(parts[parts.len() - 1].to_owned(), parsed);
-    }
-    Ok(())
-}
-
 /// Read a case file, apply overrides, validate.
 pub fn load_case(path: &Path, sets: &[String]) -> Result<DemCase, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|source| InputError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
-    let case: DemCase = if sets.is_empty() {
-        parse_toml(path, &text)?
-    } else {
-        let mut table: toml::Table = parse_toml(path, &text)?;
-        apply_overrides(path, &mut table, sets)?;
-        from_table(path, table)?
-    };
+    let case: DemCase = read_toml_with_overrides(path, sets)?;
     case.validate(path)?;
     Ok(case)
 }
