@@ -539,19 +539,27 @@ impl Column<'_> {
             let r = self.state(phi, theta, g, p);
             Some(r.dissipation - tau * g)
         };
-        // Dense layers dissipate more than they produce: scan down from φ_max for a sign change.
+        // Scan down from φ_max for the densest sign change of dissipation − production (its
+        // sign on the dense side differs between closures: GD99 dissipates more there, the
+        // Chialvo–Sundaresan stack's friction-enhanced viscosity produces more).
         let hi = self.phi_max();
         let samples = 40;
         let mut prev: Option<(f64, f64)> = None;
         for k in 0..=samples {
             let phi = hi * (1.0 - k as f64 / samples as f64 * 0.98);
-            let b = imbalance(phi)?;
+            // A sample without an EOS root (e.g. a closure whose pressure stays finite as
+            // Θ → 0 near φ_c) is skipped; the bracket restarts after it.
+            let Some(b) = imbalance(phi) else {
+                prev = None;
+                continue;
+            };
             if let Some((p0, b0)) = prev {
-                if b0 > 0.0 && b <= 0.0 {
+                if (b0 > 0.0) != (b > 0.0) {
+                    // Bisect keeping the sign change between lo and up.
                     let (mut lo, mut up) = (phi, p0);
                     for _ in 0..50 {
                         let mid = 0.5 * (lo + up);
-                        if imbalance(mid)? > 0.0 {
+                        if (imbalance(mid)? > 0.0) == (b0 > 0.0) {
                             up = mid;
                         } else {
                             lo = mid;
@@ -563,6 +571,50 @@ impl Column<'_> {
             prev = Some((phi, b));
         }
         None
+    }
+
+    /// Cell-centre mass coordinates (mass below each centre) [kg/m²].
+    fn centre_masses(&self) -> Vec<f64> {
+        let mut below = 0.0;
+        self.dm
+            .iter()
+            .map(|&dm| {
+                let c = below + 0.5 * dm;
+                below += dm;
+                c
+            })
+            .collect()
+    }
+
+    /// The state `x` of the column `from` (same layer, another grid) carried to
+    /// this grid by linear interpolation in the mass coordinate, the natural
+    /// coordinate of the discretisation (grid sequencing: a converged coarse
+    /// solution is a start inside the fine problem's Newton basin). Beyond the
+    /// outermost centres the end values are held. The top pressure is copied.
+    pub fn interpolate_from(&self, from: &Column<'_>, x: &[f64]) -> Vec<f64> {
+        let (src, dst) = (from.centre_masses(), self.centre_masses());
+        let scale = self.total_mass() / from.total_mass();
+        let mut out = vec![0.0; self.unknowns()];
+        let mut j = 0;
+        for (i, &m) in dst.iter().enumerate() {
+            let m = m / scale;
+            while j + 2 < src.len() && src[j + 1] < m {
+                j += 1;
+            }
+            let w = if src.len() < 2 {
+                0.0
+            } else {
+                ((m - src[j]) / (src[j + 1] - src[j])).clamp(0.0, 1.0)
+            };
+            let k = (j + 1).min(src.len() - 1);
+            for v in 0..VARS {
+                out[VARS * i + v] = (1.0 - w) * x[VARS * j + v] + w * x[VARS * k + v];
+            }
+        }
+        if self.confined() && from.confined() {
+            out[VARS * self.cells()] = x[VARS * from.cells()];
+        }
+        out
     }
 
     /// Clamp a state into the admissible set (positivity floors, φ limit).

@@ -1,7 +1,9 @@
 //! Steady solution of a [`Column`] by pseudo-transient continuation (Kelley &
 //! Keyes, SIAM J. Numer. Anal. 35, 508, 1998): one Newton step of a backward-Euler
 //! pseudo-time step per iteration, the step Δt growing by switched evolution
-//! relaxation (Δt ← Δt·‖R_old‖/‖R_new‖) until the iteration is plain Newton.
+//! relaxation (Δt ← Δt·‖R_old‖₂/‖R_new‖₂, Mulder & van Leer 1985) until the
+//! iteration is plain Newton. Steps are damped so that φ changes by at most
+//! 0.05 and Θ at most doubles per step, and they stay strictly inside the bounds.
 //!
 //! The Jacobian is a finite-difference one, coloured so that 9 residual
 //! evaluations give all of it: a cell's residual depends only on its own and its
@@ -117,6 +119,10 @@ const STAGNATION_WINDOW: usize = 100;
 const MIN_GROWTH: f64 = 1.5;
 /// A step whose residual grows by more than this factor is rejected and Δt cut.
 const REJECT_GROWTH: f64 = 20.0;
+/// Largest relative increase of Θ in one step (Θ may at most double).
+const MAX_THETA_GROWTH: f64 = 1.0;
+/// Largest change of φ in one step.
+const MAX_PHI_CHANGE: f64 = 0.05;
 
 /// Work arrays of the solve, reused across iterations.
 struct Work {
@@ -129,8 +135,8 @@ struct Work {
     jac: Assembly,
 }
 
-/// Scaled max-norm of the steady residual of `x`.
-fn steady_norm(col: &Column<'_>, x: &[f64], w: &mut Work) -> f64 {
+/// Scaled max-norm and root-mean-square of the steady residual of `x`.
+fn steady_norms(col: &Column<'_>, x: &[f64], w: &mut Work) -> (f64, f64) {
     col.residual(
         x,
         None,
@@ -140,13 +146,15 @@ fn steady_norm(col: &Column<'_>, x: &[f64], w: &mut Work) -> f64 {
             scale: &mut w.s,
         },
     );
-    w.r.iter().zip(&w.s).fold(0.0f64, |a, (r, s)| {
+    let max = w.r.iter().zip(&w.s).fold(0.0f64, |a, (r, s)| {
         if r.is_finite() {
             a.max((r / s).abs())
         } else {
             f64::INFINITY
         }
-    })
+    });
+    let ss: f64 = w.r.iter().zip(&w.s).map(|(r, s)| (r / s).powi(2)).sum();
+    (max, (ss / w.r.len() as f64).sqrt())
 }
 
 /// Describe the state a failed solve ended in (which bound it ran into).
@@ -204,7 +212,7 @@ pub fn solve_steady(
     let mut dt = params.dt_initial;
     let mut time = 0.0;
     col.clamp(x, theta_ref);
-    let mut norm = steady_norm(col, x, &mut w);
+    let (mut norm, mut rms) = steady_norms(col, x, &mut w);
     history.push(norm);
     for iteration in 1..=params.max_iterations {
         if norm < params.tolerance {
@@ -228,7 +236,7 @@ pub fn solve_steady(
             trial[k] = x[k] + alpha * delta[k];
         }
         col.clamp(&mut trial, theta_ref);
-        let new_norm = steady_norm(col, &trial, &mut w);
+        let (new_norm, new_rms) = steady_norms(col, &trial, &mut w);
         if !new_norm.is_finite() || new_norm > REJECT_GROWTH * norm {
             dt *= 0.25;
             if dt < params.dt_min {
@@ -244,9 +252,13 @@ pub fn solve_steady(
         }
         x.copy_from_slice(&trial);
         time += dt;
-        // SER, with a minimum growth while the residual falls: a slowly decaying physical
-        // transient would otherwise hold Δt (and the iteration count) at its pace.
-        let ratio = norm / new_norm;
+        // SER on the root-mean-square of the scaled residual (the max-norm, used for
+        // convergence, is held by the single worst row, often a dilute top cell relaxing
+        // on its own slow scale, and would hold Δt there), with a minimum growth while the
+        // residual falls: a slowly decaying physical transient would otherwise hold Δt
+        // (and the iteration count) at its pace.
+        let ratio = rms / new_rms;
+        rms = new_rms;
         dt *= if ratio >= 1.0 {
             ratio.clamp(MIN_GROWTH, params.dt_growth)
         } else {
@@ -316,6 +328,14 @@ fn step_limit(col: &Column<'_>, x: &[f64], d: &[f64]) -> f64 {
         let (t, dtheta) = (x[VARS * i + T], d[VARS * i + T]);
         if dtheta < 0.0 && t > 0.0 {
             alpha = alpha.min(TO_BOUNDARY * t / -dtheta);
+        }
+        // Solution-dependent damping: a linearisation of Θ^{3/2} and g0(φ) is trusted only
+        // over a bounded change (Deuflhard-style "trust region" on the variables).
+        if dtheta > 0.0 && t > 0.0 {
+            alpha = alpha.min(MAX_THETA_GROWTH * t / dtheta);
+        }
+        if df != 0.0 {
+            alpha = alpha.min(MAX_PHI_CHANGE / df.abs());
         }
     }
     alpha.max(0.0)
