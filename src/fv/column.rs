@@ -590,7 +590,8 @@ impl Column<'_> {
     /// this grid by linear interpolation in the mass coordinate, the natural
     /// coordinate of the discretisation (grid sequencing: a converged coarse
     /// solution is a start inside the fine problem's Newton basin). Beyond the
-    /// outermost centres the end values are held. The top pressure is copied.
+    /// outermost centres the end intervals are extrapolated; the result may need
+    /// [`Column::clamp`]. The top pressure is copied.
     pub fn interpolate_from(&self, from: &Column<'_>, x: &[f64]) -> Vec<f64> {
         let (src, dst) = (from.centre_masses(), self.centre_masses());
         let scale = self.total_mass() / from.total_mass();
@@ -601,10 +602,11 @@ impl Column<'_> {
             while j + 2 < src.len() && src[j + 1] < m {
                 j += 1;
             }
+            // Linear extrapolation beyond the outermost centres (half a coarse cell at most).
             let w = if src.len() < 2 {
                 0.0
             } else {
-                ((m - src[j]) / (src[j + 1] - src[j])).clamp(0.0, 1.0)
+                (m - src[j]) / (src[j + 1] - src[j])
             };
             let k = (j + 1).min(src.len() - 1);
             for v in 0..VARS {
