@@ -87,14 +87,44 @@ pub struct SolverSpec {
     /// (√(d/g) on a chute, 1/γ̇ in a Couette cell).
     #[serde(default = "default_dt_fraction")]
     pub dt_fraction: f64,
+    /// Starting state: the case's local-equilibrium guess, or the layer at rest
+    /// (u = base velocity; for a μ(I) rheology solved by continuation in its
+    /// shear-rate floor, see cases::runner).
+    #[serde(default)]
+    pub start: Start,
 }
 
-#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Start {
+    #[default]
+    Guess,
+    Rest,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputSpec {
     /// Write a VTK snapshot every this many accepted iterations (0: first and last only).
     #[serde(default)]
     pub snapshot_every: usize,
+    /// Write `checkpoint.json` every this many accepted iterations (0: at the end only;
+    /// it is always written at the end, steady or not).
+    #[serde(default = "default_checkpoint_every")]
+    pub checkpoint_every: usize,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self {
+            snapshot_every: 0,
+            checkpoint_every: default_checkpoint_every(),
+        }
+    }
+}
+
+fn default_checkpoint_every() -> usize {
+    50
 }
 
 fn one() -> f64 {
@@ -116,6 +146,7 @@ impl Default for SolverSpec {
             tolerance: default_tolerance(),
             max_iterations: default_max_iterations(),
             dt_fraction: default_dt_fraction(),
+            start: Start::Guess,
         }
     }
 }

@@ -1,7 +1,9 @@
 //! Process cases on the finite-volume solver: the case-file format ([`file`]),
 //! the chute ([`chute`]) and plane Couette shear-cell ([`shear_cell`]) set-ups,
-//! the run driver ([`runner`]) and its output files ([`output`]).
+//! the run driver ([`runner`]), its output files ([`output`]) and restart
+//! checkpoints ([`checkpoint`]).
 
+pub mod checkpoint;
 pub mod chute;
 pub mod file;
 pub mod output;

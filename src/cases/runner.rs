@@ -2,10 +2,12 @@
 //! for the steady state, write profile.csv, summary.json, residuals.csv and
 //! the VTK series (spec continuum.md "Output").
 
-use crate::cases::file::CaseFile;
+use crate::cases::checkpoint::{Checkpoint, FORMAT};
+use crate::cases::file::{CaseFile, Start};
 use crate::cases::output::{write_residuals, write_snapshot, ProfileTable};
 use crate::cases::{chute, shear_cell};
-use crate::closures::{load_closure, simple_shear, Closure, ClosureKind};
+use crate::closures::spec::ClosureSpec;
+use crate::closures::{load_closure, simple_shear, Closure, ClosureFile, ClosureKind};
 use crate::fv::boundary::{SlipBc, TopBc};
 use crate::fv::column::{Column, Profile};
 use crate::fv::solver::{solve_steady, SteadyParams};
@@ -28,6 +30,39 @@ pub struct RunOptions {
     pub closure: Option<PathBuf>,
     /// Show a progress bar (it hides itself when stderr is not a terminal).
     pub progress: bool,
+    /// Resume from this checkpoint (written by an earlier run of the same case).
+    pub restart: Option<PathBuf>,
+}
+
+/// Where the iteration stands (for checkpoints).
+#[derive(Clone, Copy, Debug)]
+struct Tracker {
+    iteration: usize,
+    pseudo_time: f64,
+    dt: f64,
+    stage: usize,
+    residual: f64,
+}
+
+/// The μ(I) closure of `path` with its shear-rate floor γ̇_min at `start`, `start`/10, …,
+/// above the file's own value (the last stage, the case's closure, is not included).
+fn floor_continuation(path: &Path, start: f64) -> Result<Vec<Box<dyn Closure>>, InputError> {
+    let file = ClosureFile::load(path)?;
+    let ClosureSpec::MuI(spec) = &file.spec else {
+        return Ok(Vec::new());
+    };
+    let target = spec.mu_i.min_shear_rate;
+    let mut out = Vec::new();
+    let mut floor = start;
+    while floor > 10.0 * target {
+        let mut f = file.clone();
+        if let ClosureSpec::MuI(m) = &mut f.spec {
+            m.mu_i.min_shear_rate = floor;
+        }
+        out.push(f.build());
+        floor *= 0.1;
+    }
+    Ok(out)
 }
 
 /// What a run produced.
@@ -202,7 +237,10 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
         provenance.program
     );
     let material = *closure.material();
-    let mut x = col.initial_guess();
+    let mut x = match case.solver.start {
+        Start::Guess => col.initial_guess(),
+        Start::Rest => col.rest_state(),
+    };
     let theta_ref = x
         .iter()
         .skip(1)
@@ -211,7 +249,6 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
         .max(1e-300);
     let mut prof = Profile::default();
     let mut series: Vec<(f64, String)> = Vec::new();
-    let mut snapshot_error: Option<anyhow::Error> = None;
     let snapshot = |prof: &mut Profile,
                     state: &[f64],
                     time: f64,
@@ -230,8 +267,75 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
     };
     snapshot(&mut prof, &x, 0.0, &mut series)?;
 
+    // Continuation stages: a μ(I) layer started at rest sits inside the viscous cap
+    // τ = μ p γ̇/γ̇_min of its regularised law, far steeper than the flowing branch, and
+    // Newton from there does not converge (validation/fv/README.md); lowering γ̇_min by
+    // decades from the flow's own rate scale 1/t_ref to the file's value does.
+    let stage_closures =
+        if case.solver.start == Start::Rest && closure.kind() == ClosureKind::Rheology {
+            floor_continuation(&closure_file, 1.0 / dt_scale)?
+        } else {
+            Vec::new()
+        };
+    let mut stages: Vec<Column<'_>> = stage_closures
+        .iter()
+        .map(|c| col.with_closure(c.as_ref()))
+        .collect();
+    stages.push(col.with_closure(closure));
+
+    let mut at = Tracker {
+        iteration: 0,
+        pseudo_time: 0.0,
+        dt: params.dt_initial,
+        stage: 0,
+        residual: f64::NAN,
+    };
+    if let Some(path) = &opts.restart {
+        let c = Checkpoint::read(
+            path,
+            &case.name,
+            closure.name(),
+            col.cells(),
+            col.unknowns(),
+        )?;
+        if c.stage >= stages.len() {
+            return Err(InputError::Range {
+                path: path.clone(),
+                key: "stage".to_owned(),
+                value: c.stage.to_string(),
+                allowed: format!("0..{} (this run's continuation stages)", stages.len()),
+            }
+            .into());
+        }
+        x.copy_from_slice(&c.state);
+        at = Tracker {
+            iteration: c.iteration,
+            pseudo_time: c.pseudo_time,
+            dt: c.dt,
+            stage: c.stage,
+            residual: c.residual,
+        };
+    }
+    let provenance_json = serde_json::to_value(&provenance)?;
+    let checkpoint = |at: &Tracker, state: &[f64]| {
+        Checkpoint {
+            format: FORMAT.to_owned(),
+            case: case.name.clone(),
+            closure: closure.name().to_owned(),
+            cells: col.cells(),
+            stage: at.stage,
+            iteration: at.iteration,
+            pseudo_time: at.pseudo_time,
+            dt: at.dt,
+            residual: at.residual,
+            state: state.to_vec(),
+            provenance: provenance_json.clone(),
+        }
+        .write(&opts.out.join("checkpoint.json"))
+    };
+
     let bar = if opts.progress {
-        indicatif::ProgressBar::new(params.max_iterations as u64)
+        indicatif::ProgressBar::new((params.max_iterations * (stages.len() - at.stage)) as u64)
     } else {
         indicatif::ProgressBar::hidden()
     };
@@ -242,44 +346,81 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
     }
     bar.set_prefix(format!("{} / {}", case.name, closure.name()));
     let every = case.output.snapshot_every;
-    let mut last_time = 0.0;
-    let result = solve_steady(&col, &mut x, theta_ref, &params, &mut |p| {
-        bar.set_position(p.iteration as u64);
-        bar.set_message(format!("residual {:.2e}", p.residual));
-        last_time = p.pseudo_time;
-        if every > 0 && p.iteration % every == 0 && snapshot_error.is_none() {
-            let mut pr = Profile::default();
-            if let Err(e) = snapshot(&mut pr, p.state, p.pseudo_time, &mut series) {
-                snapshot_error = Some(e);
+    let checkpoint_every = case.output.checkpoint_every;
+    let first_stage = at.stage;
+    let mut history = Vec::new();
+    let mut result = Ok(());
+    let mut write_error: Option<anyhow::Error> = None;
+    for (stage, stage_col) in stages.iter().enumerate().skip(first_stage) {
+        let stage_params = SteadyParams {
+            // A restart resumes its stage with the step it had reached.
+            dt_initial: if stage == first_stage {
+                at.dt
+            } else {
+                params.dt_initial
+            },
+            ..params
+        };
+        let (it0, t0) = (at.iteration, at.pseudo_time);
+        at.stage = stage;
+        let r = solve_steady(stage_col, &mut x, theta_ref, &stage_params, &mut |p| {
+            at = Tracker {
+                iteration: it0 + p.iteration,
+                pseudo_time: t0 + p.pseudo_time,
+                dt: p.dt,
+                stage,
+                residual: p.residual,
+            };
+            bar.set_position(
+                (at.iteration - it0 + (stage - first_stage) * params.max_iterations) as u64,
+            );
+            bar.set_message(format!("residual {:.2e}", p.residual));
+            if write_error.is_some() {
+                return;
+            }
+            if every > 0 && at.iteration % every == 0 {
+                let mut pr = Profile::default();
+                if let Err(e) = snapshot(&mut pr, p.state, at.pseudo_time, &mut series) {
+                    write_error = Some(e);
+                }
+            }
+            if checkpoint_every > 0 && at.iteration % checkpoint_every == 0 {
+                if let Err(e) = checkpoint(&at, p.state) {
+                    write_error = Some(e);
+                }
+            }
+        });
+        match r {
+            Ok(info) => {
+                history.extend(info.history);
+                at.iteration = it0 + info.iterations;
+                at.pseudo_time = t0 + info.pseudo_time;
+                at.residual = info.residual;
+            }
+            Err(e) => {
+                history.extend_from_slice(e.history());
+                result = Err(e);
+                break;
             }
         }
-    });
+    }
     bar.finish_and_clear();
-    if let Some(e) = snapshot_error {
+    if let Some(e) = write_error {
         return Err(e);
     }
+    // Always keep the last state, steady or not, so a run can be resumed or inspected.
+    checkpoint(&at, &x)?;
     let wall_time = start.elapsed().as_secs_f64();
-    let (failure, iterations, residual, history, pseudo_time) = match &result {
-        Ok(info) => (
-            None,
-            info.iterations,
-            info.residual,
-            info.history.clone(),
-            info.pseudo_time,
-        ),
-        Err(e) => (
-            Some(format!(
-                "case `{}` with closure `{}`: {e}",
-                case.name,
-                closure.name()
-            )),
-            e.history().len().saturating_sub(1),
-            e.history().last().copied().unwrap_or(f64::NAN),
-            e.history().to_vec(),
-            last_time,
-        ),
-    };
-    snapshot(&mut prof, &x, pseudo_time.max(last_time), &mut series)?;
+    let (iterations, pseudo_time) = (at.iteration, at.pseudo_time);
+    let residual = history.last().copied().unwrap_or(at.residual);
+    let failure = result.err().map(|e| {
+        format!(
+            "case `{}` with closure `{}`: {e}",
+            case.name,
+            closure.name()
+        )
+    });
+    snapshot(&mut prof, &x, pseudo_time, &mut series)?;
     let table = ProfileTable::from_profile(&prof, &material);
 
     // Mass balance: Σ ρ_s φ_i Δz_i against the prescribed mass per area.

@@ -1,4 +1,4 @@
-//! `granflow run CASE.toml [--set key=value ...] [--out DIR]` and
+//! `granflow run CASE.toml [--set key=value ...] [--out DIR] [--restart FILE]` and
 //! `granflow compare CASE.toml --closure A --closure B ... --out DIR`.
 
 use crate::cases::output::ProfileTable;
@@ -19,6 +19,9 @@ pub struct RunArgs {
     /// Output folder (default: out/<case file name>).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Resume from a checkpoint (`checkpoint.json` of an earlier run of this case).
+    #[arg(long, value_name = "FILE")]
+    pub restart: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -53,6 +56,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
             sets: a.sets,
             closure: None,
             progress: true,
+            restart: a.restart,
         },
     )?;
     report(&outcome, &out);
@@ -94,6 +98,7 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
                 sets: a.sets.clone(),
                 closure: Some(closure.clone()),
                 progress: true,
+                restart: None,
             },
         ) {
             Ok(o) => o,

@@ -111,6 +111,19 @@ pub struct Residual<'r> {
 }
 
 impl Column<'_> {
+    /// The same column with another closure (e.g. a continuation step).
+    pub fn with_closure<'c>(&self, closure: &'c dyn Closure) -> Column<'c> {
+        Column {
+            closure,
+            dm: self.dm.clone(),
+            g_normal: self.g_normal,
+            g_tangential: self.g_tangential,
+            bottom: self.bottom,
+            top: self.top,
+            gap: self.gap,
+            phi_rheology: self.phi_rheology,
+        }
+    }
     pub fn cells(&self) -> usize {
         self.dm.len()
     }
@@ -571,6 +584,20 @@ impl Column<'_> {
             prev = Some((phi, b));
         }
         None
+    }
+
+    /// The layer at rest: the initial guess with every cell moving with the base
+    /// (chute) or at the walls' mean velocity (confined cell).
+    pub fn rest_state(&self) -> Vec<f64> {
+        let mut x = self.initial_guess();
+        let u = match self.top {
+            TopBc::Wall(w) => 0.5 * (w.velocity + self.bottom.velocity),
+            TopBc::FreeSurface => self.bottom.velocity,
+        };
+        for i in 0..self.cells() {
+            x[VARS * i + U] = u;
+        }
+        x
     }
 
     /// Cell-centre mass coordinates (mass below each centre) [kg/m²].

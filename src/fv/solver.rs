@@ -98,11 +98,14 @@ impl SteadyError {
     }
 }
 
-/// One accepted iteration, for progress reports and snapshots.
+/// One accepted iteration, for progress reports, snapshots and checkpoints.
 pub struct Progress<'a> {
     pub iteration: usize,
     pub residual: f64,
     pub pseudo_time: f64,
+    /// The pseudo-time step the next iteration will take [s] (with `state`, all a
+    /// restart needs).
+    pub dt: f64,
     pub state: &'a [f64],
 }
 
@@ -274,6 +277,7 @@ pub fn solve_steady(
                     iteration,
                     residual: norm,
                     pseudo_time: time,
+                    dt,
                     state: x,
                 });
                 return Err(SteadyError::NoConvergence {
@@ -292,6 +296,7 @@ pub fn solve_steady(
             iteration,
             residual: norm,
             pseudo_time: time,
+            dt,
             state: x,
         });
     }

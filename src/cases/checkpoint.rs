@@ -1,0 +1,101 @@
+//! Checkpoints of a column run: the state vector with the pseudo-time step, the
+//! iteration count and the continuation stage, so `granflow run --restart FILE`
+//! resumes the pseudo-time iteration where it stopped (an iteration cap, a
+//! killed job). JSON, written to a temporary file and renamed, so a checkpoint
+//! on disk is always complete.
+
+use crate::input::InputError;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Format tag of the checkpoint files this version reads and writes.
+pub const FORMAT: &str = "granflow column checkpoint 1";
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Checkpoint {
+    pub format: String,
+    pub case: String,
+    pub closure: String,
+    pub cells: usize,
+    /// Continuation stage the state belongs to (0 without continuation).
+    pub stage: usize,
+    /// Accepted iterations so far (over all stages and earlier restarts).
+    pub iteration: usize,
+    /// Pseudo-time reached [s].
+    pub pseudo_time: f64,
+    /// Pseudo-time step of the next iteration [s].
+    pub dt: f64,
+    /// Scaled residual of `state`.
+    pub residual: f64,
+    /// The solver's state vector (u, Θ, φ per cell; the top pressure of a confined cell last).
+    pub state: Vec<f64>,
+    /// Who wrote it (granflow version, command line, time).
+    pub provenance: serde_json::Value,
+}
+
+impl Checkpoint {
+    /// Write atomically (temporary file, then rename).
+    pub fn write(&self, path: &Path) -> anyhow::Result<()> {
+        let tmp = path.with_extension("json.tmp");
+        std::fs::write(&tmp, serde_json::to_string(self)?)?;
+        std::fs::rename(&tmp, path)?;
+        Ok(())
+    }
+
+    /// Read a checkpoint and check that it belongs to this case, closure and grid.
+    pub fn read(
+        path: &Path,
+        case: &str,
+        closure: &str,
+        cells: usize,
+        unknowns: usize,
+    ) -> Result<Self, InputError> {
+        let text = std::fs::read_to_string(path).map_err(|source| InputError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        let c: Checkpoint = serde_json::from_str(&text).map_err(|e| InputError::Parse {
+            path: path.to_owned(),
+            message: format!("not a granflow checkpoint: {e}"),
+        })?;
+        let mismatch = |key: &str, value: String, allowed: String| InputError::Range {
+            path: path.to_owned(),
+            key: key.to_owned(),
+            value,
+            allowed,
+        };
+        if c.format != FORMAT {
+            return Err(mismatch("format", c.format, format!("\"{FORMAT}\"")));
+        }
+        if c.case != case {
+            return Err(mismatch(
+                "case",
+                c.case,
+                format!("the case being run, `{case}`"),
+            ));
+        }
+        if c.closure != closure {
+            return Err(mismatch(
+                "closure",
+                c.closure,
+                format!("the closure being run, `{closure}`"),
+            ));
+        }
+        if c.cells != cells || c.state.len() != unknowns {
+            return Err(mismatch(
+                "cells",
+                format!("{} ({} unknowns)", c.cells, c.state.len()),
+                format!("the case's grid.cells = {cells} ({unknowns} unknowns)"),
+            ));
+        }
+        if !(c.dt > 0.0 && c.dt.is_finite()) || c.state.iter().any(|v| !v.is_finite()) {
+            return Err(mismatch(
+                "dt/state",
+                format!("dt = {}", c.dt),
+                "a positive, finite dt and a finite state".to_owned(),
+            ));
+        }
+        Ok(c)
+    }
+}
