@@ -16,7 +16,25 @@ fn opts(out: &Path, sets: &[&str]) -> RunOptions {
         sets: sets.iter().map(|s| s.to_string()).collect(),
         closure: None,
         progress: false,
+        restart: None,
     }
+}
+
+/// (z, φ, u, Θ) rows of a profile.csv.
+fn read_profile(dir: &Path) -> Vec<[f64; 4]> {
+    std::fs::read_to_string(dir.join("profile.csv"))
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with('z'))
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|v| v.parse().unwrap()).collect();
+            [v[0], v[1], v[2], v[3]]
+        })
+        .collect()
+}
+
+fn read_summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
 }
 
 #[test]
@@ -222,4 +240,120 @@ fn bad_case_files_give_one_line_errors() {
     .unwrap_err()
     .to_string();
     assert!(err.contains("angel_deg"), "{err}");
+}
+
+#[test]
+fn mu_i_chute_from_rest_converges_by_floor_continuation() {
+    // From u = 0 every face sits under the regularised law's viscous cap; the runner lowers
+    // the shear-rate floor by decades from √(g/d) to the file's 1e-6 1/s (10 stages).
+    let dir = tempfile::tempdir().unwrap();
+    let case = repo("cases/chute/mu-i-bagnold.toml");
+    let outcome = run_case(&case, &opts(dir.path(), &["solver.start=\"rest\""])).unwrap();
+    assert!(outcome.failure.is_none(), "{:?}", outcome.failure);
+    let s = read_summary(dir.path());
+    assert!(
+        s["iterations"].as_u64().unwrap() > 10,
+        "{}",
+        s["iterations"]
+    );
+    // Bagnold's exact profile (spec continuum.md): the same discrete solution as from the
+    // guess, 1.6e-5 at 200 cells (tests/fv_bagnold.rs); the issue's acceptance is 1 %.
+    let err = s["checks"]["bagnold"]["max_relative_error"]
+        .as_f64()
+        .unwrap();
+    assert!(err < 1e-4, "Bagnold error {err}");
+}
+
+#[test]
+fn interrupted_run_resumed_from_its_checkpoint_reaches_the_same_profile() {
+    for (case, sets) in [
+        // One stage, KT: 34 iterations uninterrupted, cut at 10.
+        ("cases/chute/garzo-dufty.toml", vec![]),
+        // Continuation stages: the cut falls inside a stage of the floor continuation.
+        (
+            "cases/chute/mu-i-bagnold.toml",
+            vec!["solver.start=\"rest\""],
+        ),
+    ] {
+        let (whole, cut, resumed) = (
+            tempfile::tempdir().unwrap(),
+            tempfile::tempdir().unwrap(),
+            tempfile::tempdir().unwrap(),
+        );
+        let case = repo(case);
+        let full = run_case(&case, &opts(whole.path(), &sets)).unwrap();
+        assert!(full.failure.is_none());
+        let mut capped = sets.clone();
+        capped.push("solver.max_iterations=10");
+        capped.push("output.checkpoint_every=4");
+        let stopped = run_case(&case, &opts(cut.path(), &capped)).unwrap();
+        assert!(stopped.failure.is_some(), "the cap must stop the run");
+        let checkpoint = cut.path().join("checkpoint.json");
+        let mut o = opts(resumed.path(), &sets);
+        o.restart = Some(checkpoint);
+        let again = run_case(&case, &o).unwrap();
+        assert!(again.failure.is_none(), "{:?}", again.failure);
+        // The iteration count carries on from the checkpoint, and the total matches the
+        // uninterrupted run (same states and pseudo-time steps, up to the JSON round trip).
+        let its = |d: &Path| read_summary(d)["iterations"].as_i64().unwrap();
+        assert!((its(resumed.path()) - its(whole.path())).abs() <= 1);
+        // Same converged profile to the solver tolerance (scaled residual 1e-9/1e-10).
+        let (a, b) = (read_profile(whole.path()), read_profile(resumed.path()));
+        assert_eq!(a.len(), b.len());
+        for (ra, rb) in a.iter().zip(&b) {
+            for k in 0..4 {
+                let scale = a.iter().map(|r| r[k].abs()).fold(0.0, f64::max);
+                assert!(
+                    (ra[k] - rb[k]).abs() <= 1e-8 * scale,
+                    "{}: column {k}: {} vs {}",
+                    case.display(),
+                    ra[k],
+                    rb[k]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn checkpoint_of_another_grid_is_an_input_error() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let case = repo("cases/chute/garzo-dufty.toml");
+    run_case(&case, &opts(a.path(), &["grid.cells=20"])).unwrap();
+    let mut o = opts(b.path(), &[]);
+    o.restart = Some(a.path().join("checkpoint.json"));
+    let err = format!("{:#}", run_case(&case, &o).unwrap_err());
+    assert!(
+        err.contains("checkpoint.json") && err.contains("cells"),
+        "{err}"
+    );
+}
+
+#[test]
+fn diverging_run_stops_with_a_message_and_keeps_its_outputs() {
+    // GD99 (frictionless, e = 0.9) on the 20° chute: above its steady window the layer
+    // dilates and accelerates (φ → 0 everywhere, Θ grows by 10⁶); measured 2026-12-14.
+    let dir = tempfile::tempdir().unwrap();
+    let o = opts(
+        dir.path(),
+        &["chute.angle_deg=20", "output.snapshot_every=20"],
+    );
+    let outcome = run_case(&repo("cases/chute/garzo-dufty.toml"), &o).unwrap();
+    let message = outcome.failure.expect("no steady state at 20°");
+    assert!(message.contains("dilates"), "{message}");
+    let s = read_summary(dir.path());
+    assert_eq!(s["status"], "no steady state");
+    assert_eq!(read_profile(dir.path()).len(), 100);
+    assert!(dir.path().join("checkpoint.json").exists());
+    // Every snapshot written along the way is kept and listed in the series.
+    let pvd = std::fs::read_to_string(dir.path().join("fields.pvd")).unwrap();
+    let listed: Vec<&str> = pvd
+        .split("file=\"")
+        .skip(1)
+        .map(|s| &s[..s.find('"').unwrap()])
+        .collect();
+    assert!(listed.len() >= 3, "{pvd}");
+    for f in listed {
+        assert!(dir.path().join(f).exists(), "{f}");
+    }
 }

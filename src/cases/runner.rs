@@ -263,6 +263,9 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
             &title,
         )?;
         series.push((time, name));
+        // The series file is rewritten with each snapshot, so a run that is killed
+        // still leaves a readable series of what it wrote.
+        write_pvd(&opts.out.join("fields.pvd"), series, &title)?;
         Ok(())
     };
     snapshot(&mut prof, &x, 0.0, &mut series)?;
@@ -451,7 +454,6 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
     ];
     table.write_csv(&opts.out.join("profile.csv"), &header)?;
     write_residuals(&opts.out.join("residuals.csv"), &history)?;
-    write_pvd(&opts.out.join("fields.pvd"), &series, &title)?;
     let summary = json!({
         "case": case.name,
         "case_file": case_path,
