@@ -10,7 +10,7 @@ use crate::closures::spec::ClosureSpec;
 use crate::closures::{load_closure, simple_shear, Closure, ClosureFile, ClosureKind};
 use crate::fv::boundary::{SlipBc, TopBc};
 use crate::fv::column::{Column, Profile};
-use crate::fv::solver::{solve_steady, SteadyParams};
+use crate::fv::solver::{solve_sequenced, SteadyParams};
 use crate::input::InputError;
 use crate::io::pvd::write_pvd;
 use crate::provenance::Provenance;
@@ -353,6 +353,7 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
     let first_stage = at.stage;
     let mut history = Vec::new();
     let mut result = Ok(());
+    let mut sequencing_levels = 0;
     let mut write_error: Option<anyhow::Error> = None;
     for (stage, stage_col) in stages.iter().enumerate().skip(first_stage) {
         let stage_params = SteadyParams {
@@ -366,9 +367,10 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
         };
         let (it0, t0) = (at.iteration, at.pseudo_time);
         at.stage = stage;
-        let r = solve_steady(stage_col, &mut x, theta_ref, &stage_params, &mut |p| {
+        let r = solve_sequenced(stage_col, &mut x, theta_ref, &stage_params, &mut |p| {
+            // Counted here, not from p.iteration: a grid-sequenced retry starts its count again.
             at = Tracker {
-                iteration: it0 + p.iteration,
+                iteration: at.iteration + 1,
                 pseudo_time: t0 + p.pseudo_time,
                 dt: p.dt,
                 stage,
@@ -394,9 +396,9 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
             }
         });
         match r {
-            Ok(info) => {
+            Ok((info, levels)) => {
                 history.extend(info.history);
-                at.iteration = it0 + info.iterations;
+                sequencing_levels = sequencing_levels.max(levels);
                 at.pseudo_time = t0 + info.pseudo_time;
                 at.residual = info.residual;
             }
@@ -468,6 +470,7 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
         "status": if failure.is_none() { "steady" } else { "no steady state" },
         "message": failure,
         "iterations": iterations,
+        "grid_sequencing_levels": sequencing_levels,
         "final_residual": residual,
         "tolerance": params.tolerance,
         "residual_history": history,

@@ -110,7 +110,7 @@ pub struct Residual<'r> {
     pub scale: &'r mut [f64],
 }
 
-impl Column<'_> {
+impl<'a> Column<'a> {
     /// The same column with another closure (e.g. a continuation step).
     pub fn with_closure<'c>(&self, closure: &'c dyn Closure) -> Column<'c> {
         Column {
@@ -584,6 +584,15 @@ impl Column<'_> {
             prev = Some((phi, b));
         }
         None
+    }
+
+    /// The same layer on half the cells: neighbouring pairs of cells merged (an
+    /// odd last cell kept), so a stretched grid stays stretched.
+    pub fn coarsened(&self) -> Column<'a> {
+        Column {
+            dm: self.dm.chunks(2).map(|c| c.iter().sum()).collect(),
+            ..self.with_closure(self.closure)
+        }
     }
 
     /// The layer at rest: the initial guess with every cell moving with the base

@@ -70,6 +70,14 @@ pub enum SteadyError {
         diagnosis: String,
         history: Vec<f64>,
     },
+    #[error("iteration limit {iterations} reached: scaled residual {residual:.3e} (tolerance {tolerance:.1e}); {diagnosis}")]
+    IterationLimit {
+        iterations: usize,
+        residual: f64,
+        tolerance: f64,
+        diagnosis: String,
+        history: Vec<f64>,
+    },
     #[error("pseudo-time step fell below {dt_min:.1e} s at iteration {iteration} (scaled residual {residual:.3e}); {diagnosis}")]
     Stalled {
         iteration: usize,
@@ -90,9 +98,9 @@ impl SteadyError {
     /// The residual history up to the failure.
     pub fn history(&self) -> &[f64] {
         match self {
-            SteadyError::NoConvergence { history, .. } | SteadyError::Stalled { history, .. } => {
-                history
-            }
+            SteadyError::NoConvergence { history, .. }
+            | SteadyError::IterationLimit { history, .. }
+            | SteadyError::Stalled { history, .. } => history,
             SteadyError::Linear { .. } => &[],
         }
     }
@@ -308,13 +316,59 @@ pub fn solve_steady(
             pseudo_time: time,
         });
     }
-    Err(SteadyError::NoConvergence {
+    Err(SteadyError::IterationLimit {
         iterations: params.max_iterations,
         residual: norm,
         tolerance: params.tolerance,
         diagnosis: diagnose(col, x),
         history,
     })
+}
+
+/// Coarsest grid that grid sequencing goes down to.
+const SEQUENCING_MIN_CELLS: usize = 12;
+
+/// [`solve_steady`], and where that fails, grid sequencing: the same layer is
+/// solved on half the cells (recursively, down to [`SEQUENCING_MIN_CELLS`]), its
+/// solution carried to this grid ([`Column::interpolate_from`]) and the solve
+/// repeated from there. A closure with a non-smooth residual (e.g. a kink of g0
+/// at the freezing point that a cell's φ can sit on) may trap the iteration from
+/// the initial guess while the coarse grid's solution starts inside the basin.
+/// Only the solves on `col`'s own grid are observed; an iteration limit ends the
+/// solve without sequencing. Returns the info of the
+/// last solve and the number of coarse levels used; on failure, the error (and
+/// state) of the direct attempt.
+pub fn solve_sequenced(
+    col: &Column<'_>,
+    x: &mut [f64],
+    theta_ref: f64,
+    params: &SteadyParams,
+    observe: &mut dyn FnMut(&Progress<'_>),
+) -> Result<(SteadyInfo, usize), SteadyError> {
+    let start = x.to_vec();
+    let direct = match solve_steady(col, x, theta_ref, params, observe) {
+        Ok(info) => return Ok((info, 0)),
+        // The user's cap (e.g. a run to be resumed from its checkpoint) is not a failure.
+        Err(e @ SteadyError::IterationLimit { .. }) => return Err(e),
+        Err(e) => e,
+    };
+    if col.cells() < 2 * SEQUENCING_MIN_CELLS {
+        return Err(direct);
+    }
+    let coarse = col.coarsened();
+    let mut y = coarse.interpolate_from(col, &start);
+    let Ok((_, levels)) = solve_sequenced(&coarse, &mut y, theta_ref, params, &mut |_| {}) else {
+        return Err(direct);
+    };
+    let failed = x.to_vec();
+    x.copy_from_slice(&col.interpolate_from(&coarse, &y));
+    match solve_steady(col, x, theta_ref, params, observe) {
+        Ok(info) => Ok((info, levels + 1)),
+        Err(_) => {
+            x.copy_from_slice(&failed);
+            Err(direct)
+        }
+    }
 }
 
 /// Largest α ≤ 1 keeping φ inside (0, φ_max) and Θ > 0 by the fraction-to-boundary rule.
