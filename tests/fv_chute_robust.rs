@@ -80,3 +80,42 @@ fn chialvo_sundaresan_chute_converges_on_every_grid_and_under_refinement() {
         );
     }
 }
+
+#[test]
+fn grid_sequencing_recovers_a_solve_trapped_on_a_closure_kink() {
+    // Jenkins–Berzi on the GD99 chute (15°, JJ base), 100 cells: from the initial guess the
+    // top cell's φ runs onto the freezing point φ_f = 0.49 of the Torquato g0, where
+    // ∂g0/∂φ (and with it GD99's κ_φ) jumps by 27 % (κ_φ = 1.042e-3 → 1.323e-3 at
+    // Θ = 8.5e-3, measured 2026-12-14), the energy residual is discontinuous and the
+    // iteration stagnates (or its pseudo-time step collapses). The 50-cell solution, carried over, starts on the right
+    // side of the kink: a steady state with the top cell at φ = 0.4889 (found from 50, 200
+    // and 400 cells alike).
+    use granflow::fv::solver::{solve_sequenced, SteadyError};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/chute/garzo-dufty.toml");
+    let case = CaseFile::load(&path, &[]).unwrap();
+    let closure =
+        load_closure(&Path::new(env!("CARGO_MANIFEST_DIR")).join("closures/jenkins-berzi.toml"))
+            .unwrap();
+    let col = chute::column(
+        case.chute.as_ref().unwrap(),
+        &case.grid,
+        closure.as_ref(),
+        None,
+    );
+    let params = SteadyParams::default();
+    let mut x = col.initial_guess();
+    let direct = solve_steady(&col, &mut x, 1.0, &params, &mut |_| {});
+    assert!(
+        matches!(
+            direct,
+            Err(SteadyError::Stalled { .. } | SteadyError::NoConvergence { .. })
+        ),
+        "the direct solve no longer fails: {:?} (then this test needs another case)",
+        direct.map(|i| i.iterations)
+    );
+    let mut x = col.initial_guess();
+    let (info, levels) = solve_sequenced(&col, &mut x, 1.0, &params, &mut |_| {}).unwrap();
+    assert!(info.residual < 1e-9 && levels >= 1, "{info:?} {levels}");
+    let top = x[VARS * 99 + F];
+    assert!((top - 0.48889).abs() < 1e-4, "top φ {top}");
+}
