@@ -44,8 +44,11 @@ fn couette<'a>(
 #[test]
 fn adiabatic_couette_reproduces_homogeneous_shear_from_a_perturbed_start() {
     // The algebraic-Θ Chialvo–Sundaresan 2013 stack is started from the homogeneous state
-    // itself: from the perturbed start its pseudo-time iteration stagnates (open issue,
-    // validation/fv/README.md), so for it this checks that the state is a discrete solution.
+    // itself: at φ = 0.3 its homogeneous-shear τ/p falls as I rises (1.323 at I = 0.64,
+    // 1.278 at I = 1.29), so at fixed pressure the flow curve τ(γ̇) decreases and the
+    // homogeneous state is unstable; the pseudo-time iteration, which follows the dynamics,
+    // leaves it (validation/fv/README.md). For it this checks that the state is a discrete
+    // solution.
     for (name, perturb) in [
         ("garzo-dufty.toml", true),
         ("garzo-dufty-c0.toml", true),

@@ -85,7 +85,7 @@ pub struct Profile {
     pub grad_face: Vec<f64>,
     /// Shear stress at cell centres (mean of its two faces) [Pa].
     pub tau: Vec<f64>,
-    /// Cell shear rate (mean |∂u/∂z| of its faces) [1/s].
+    /// Cell shear rate (root mean square of ∂u/∂z on its faces) [1/s].
     pub shear_rate: Vec<f64>,
     /// Viscous production τ ∂u/∂z integrated over each cell [W/m²].
     pub production: Vec<f64>,
@@ -286,7 +286,11 @@ impl<'a> Column<'a> {
             v.resize(n, 0.0);
         }
         for i in 0..n {
-            out.shear_rate[i] = 0.5 * (out.grad_face[i].abs() + out.grad_face[i + 1].abs());
+            // Root mean square of the face rates: exact at the centre when γ̇² is linear in z,
+            // as in the top cell of a Bagnold-type layer (γ̇ ∝ √(h − z), zero on the free
+            // surface), where the plain mean is 1/√2 too small; second order elsewhere.
+            out.shear_rate[i] =
+                (0.5 * (out.grad_face[i].powi(2) + out.grad_face[i + 1].powi(2))).sqrt();
             out.tau[i] = 0.5 * (out.tau_face[i] + out.tau_face[i + 1]);
             if kind == ClosureKind::Rheology {
                 out.p_closure[i] = out.p[i];
