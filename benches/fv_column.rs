@@ -7,7 +7,7 @@
 use granflow::cases::file::CaseFile;
 use granflow::cases::{chute, shear_cell};
 use granflow::closures::load_closure;
-use granflow::fv::solver::{solve_steady, SteadyParams};
+use granflow::fv::solver::{solve_sequenced, SteadyParams};
 use granflow::io::plot::{write_figure, Panel, Series};
 use std::io::Write;
 use std::path::Path;
@@ -65,8 +65,8 @@ fn main() {
             for _ in 0..5 {
                 let t = Instant::now();
                 let mut x = col.initial_guess();
-                match solve_steady(&col, &mut x, 1.0, &params, &mut |_| {}) {
-                    Ok(info) => iterations = info.iterations,
+                match solve_sequenced(&col, &mut x, 1.0, &params, &mut |_| {}) {
+                    Ok((info, _)) => iterations = info.iterations,
                     Err(e) => {
                         iterations = e.history().len().saturating_sub(1);
                         status = "no steady state".into();
