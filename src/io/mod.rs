@@ -3,3 +3,4 @@
 pub mod plot;
 pub mod pvd;
 pub mod vtk_grid;
+pub mod vtk_particles;
