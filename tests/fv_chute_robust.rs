@@ -68,7 +68,7 @@ fn chialvo_sundaresan_chute_converges_on_every_grid_and_under_refinement() {
         let shown: Vec<String> = diffs.iter().map(|d| format!("{d:.3e}")).collect();
         eprintln!("{name}: max |q_n − q_2n| (scaled), n = 50, 100, 200, 400: {shown:?}; orders {orders:.2?}");
         // The interior scheme is second order (tests/fv_bagnold.rs); measured here (2026-12-14)
-        // u: 2.16, 2.47, 1.38; Θ: 1.86, 1.84, 1.30; φ: 1.90, 1.88, 1.84. The drop between 400
+        // u: 2.15, 2.50, 1.25; Θ: 1.83, 1.82, 1.21; φ: 1.88, 1.86, 1.83. The drop between 400
         // and 800 cells is where an O(Δz) boundary term (the Johnson–Jackson energy condition
         // uses the wall cell's φ, Θ, g0, as MFIX does) starts to dominate the O(Δz²) part.
         for &o in &orders {
