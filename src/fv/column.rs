@@ -85,7 +85,7 @@ pub struct Profile {
     pub grad_face: Vec<f64>,
     /// Shear stress at cell centres (mean of its two faces) [Pa].
     pub tau: Vec<f64>,
-    /// Cell shear rate (mean |∂u/∂z| of its faces) [1/s].
+    /// Cell shear rate (root mean square of ∂u/∂z on its faces) [1/s].
     pub shear_rate: Vec<f64>,
     /// Viscous production τ ∂u/∂z integrated over each cell [W/m²].
     pub production: Vec<f64>,
@@ -110,7 +110,20 @@ pub struct Residual<'r> {
     pub scale: &'r mut [f64],
 }
 
-impl Column<'_> {
+impl<'a> Column<'a> {
+    /// The same column with another closure (e.g. a continuation step).
+    pub fn with_closure<'c>(&self, closure: &'c dyn Closure) -> Column<'c> {
+        Column {
+            closure,
+            dm: self.dm.clone(),
+            g_normal: self.g_normal,
+            g_tangential: self.g_tangential,
+            bottom: self.bottom,
+            top: self.top,
+            gap: self.gap,
+            phi_rheology: self.phi_rheology,
+        }
+    }
     pub fn cells(&self) -> usize {
         self.dm.len()
     }
@@ -273,7 +286,11 @@ impl Column<'_> {
             v.resize(n, 0.0);
         }
         for i in 0..n {
-            out.shear_rate[i] = 0.5 * (out.grad_face[i].abs() + out.grad_face[i + 1].abs());
+            // Root mean square of the face rates: exact at the centre when γ̇² is linear in z,
+            // as in the top cell of a Bagnold-type layer (γ̇ ∝ √(h − z), zero on the free
+            // surface), where the plain mean is 1/√2 too small; second order elsewhere.
+            out.shear_rate[i] =
+                (0.5 * (out.grad_face[i].powi(2) + out.grad_face[i + 1].powi(2))).sqrt();
             out.tau[i] = 0.5 * (out.tau_face[i] + out.tau_face[i + 1]);
             if kind == ClosureKind::Rheology {
                 out.p_closure[i] = out.p[i];
@@ -539,19 +556,27 @@ impl Column<'_> {
             let r = self.state(phi, theta, g, p);
             Some(r.dissipation - tau * g)
         };
-        // Dense layers dissipate more than they produce: scan down from φ_max for a sign change.
+        // Scan down from φ_max for the densest sign change of dissipation − production (its
+        // sign on the dense side differs between closures: GD99 dissipates more there, the
+        // Chialvo–Sundaresan stack's friction-enhanced viscosity produces more).
         let hi = self.phi_max();
         let samples = 40;
         let mut prev: Option<(f64, f64)> = None;
         for k in 0..=samples {
             let phi = hi * (1.0 - k as f64 / samples as f64 * 0.98);
-            let b = imbalance(phi)?;
+            // A sample without an EOS root (e.g. a closure whose pressure stays finite as
+            // Θ → 0 near φ_c) is skipped; the bracket restarts after it.
+            let Some(b) = imbalance(phi) else {
+                prev = None;
+                continue;
+            };
             if let Some((p0, b0)) = prev {
-                if b0 > 0.0 && b <= 0.0 {
+                if (b0 > 0.0) != (b > 0.0) {
+                    // Bisect keeping the sign change between lo and up.
                     let (mut lo, mut up) = (phi, p0);
                     for _ in 0..50 {
                         let mid = 0.5 * (lo + up);
-                        if imbalance(mid)? > 0.0 {
+                        if (imbalance(mid)? > 0.0) == (b0 > 0.0) {
                             up = mid;
                         } else {
                             lo = mid;
@@ -563,6 +588,75 @@ impl Column<'_> {
             prev = Some((phi, b));
         }
         None
+    }
+
+    /// The same layer on half the cells: neighbouring pairs of cells merged (an
+    /// odd last cell kept), so a stretched grid stays stretched.
+    pub fn coarsened(&self) -> Column<'a> {
+        Column {
+            dm: self.dm.chunks(2).map(|c| c.iter().sum()).collect(),
+            ..self.with_closure(self.closure)
+        }
+    }
+
+    /// The layer at rest: the initial guess with every cell moving with the base
+    /// (chute) or at the walls' mean velocity (confined cell).
+    pub fn rest_state(&self) -> Vec<f64> {
+        let mut x = self.initial_guess();
+        let u = match self.top {
+            TopBc::Wall(w) => 0.5 * (w.velocity + self.bottom.velocity),
+            TopBc::FreeSurface => self.bottom.velocity,
+        };
+        for i in 0..self.cells() {
+            x[VARS * i + U] = u;
+        }
+        x
+    }
+
+    /// Cell-centre mass coordinates (mass below each centre) [kg/m²].
+    fn centre_masses(&self) -> Vec<f64> {
+        let mut below = 0.0;
+        self.dm
+            .iter()
+            .map(|&dm| {
+                let c = below + 0.5 * dm;
+                below += dm;
+                c
+            })
+            .collect()
+    }
+
+    /// The state `x` of the column `from` (same layer, another grid) carried to
+    /// this grid by linear interpolation in the mass coordinate, the natural
+    /// coordinate of the discretisation (grid sequencing: a converged coarse
+    /// solution is a start inside the fine problem's Newton basin). Beyond the
+    /// outermost centres the end intervals are extrapolated; the result may need
+    /// [`Column::clamp`]. The top pressure is copied.
+    pub fn interpolate_from(&self, from: &Column<'_>, x: &[f64]) -> Vec<f64> {
+        let (src, dst) = (from.centre_masses(), self.centre_masses());
+        let scale = self.total_mass() / from.total_mass();
+        let mut out = vec![0.0; self.unknowns()];
+        let mut j = 0;
+        for (i, &m) in dst.iter().enumerate() {
+            let m = m / scale;
+            while j + 2 < src.len() && src[j + 1] < m {
+                j += 1;
+            }
+            // Linear extrapolation beyond the outermost centres (half a coarse cell at most).
+            let w = if src.len() < 2 {
+                0.0
+            } else {
+                (m - src[j]) / (src[j + 1] - src[j])
+            };
+            let k = (j + 1).min(src.len() - 1);
+            for v in 0..VARS {
+                out[VARS * i + v] = (1.0 - w) * x[VARS * j + v] + w * x[VARS * k + v];
+            }
+        }
+        if self.confined() && from.confined() {
+            out[VARS * self.cells()] = x[VARS * from.cells()];
+        }
+        out
     }
 
     /// Clamp a state into the admissible set (positivity floors, φ limit).
