@@ -134,139 +134,139 @@ pub fn assemble(
     }
 
     // x-faces: face i of row k lies between cells i−1 and i.
-    for k in 0..nz {
-        for i in 0..=nx {
-            let area = mesh.area_x(i, k);
-            let flux = t.x_flux[k * (nx + 1) + i];
-            let left = if i == 0 {
-                px.then_some(nx - 1)
-            } else {
-                Some(i - 1)
-            };
-            let right = if i == nx { px.then_some(0) } else { Some(i) };
-            if px && i == nx {
-                continue; // periodic face already handled as face 0
-            }
-            match (left, right) {
-                (Some(l), Some(r)) => {
-                    let (dl, dr) = (0.5 * mesh.x.width(l), 0.5 * mesh.x.width(r));
-                    interior_face(
-                        t,
-                        &mut a,
-                        &mut b,
-                        current,
-                        [mesh.index(l, k), mesh.index(r, k)],
-                        [
-                            step(l, nx, false, px).map(|q| mesh.index(q, k)),
-                            step(r, nx, true, px).map(|q| mesh.index(q, k)),
-                        ],
-                        [mesh.is_open(l, k), mesh.is_open(r, k)],
-                        dl,
-                        dr,
-                        area,
-                        flux,
-                    );
-                }
-                (None, Some(r)) => boundary_face(
-                    t,
-                    &mut a,
-                    &mut b,
-                    mesh.index(r, k),
-                    mesh.is_open(r, k),
-                    &t.bcs.west,
-                    k,
-                    0.5 * mesh.x.width(r),
-                    area,
-                    flux,
-                    true,
-                ),
-                (Some(l), None) => boundary_face(
-                    t,
-                    &mut a,
-                    &mut b,
-                    mesh.index(l, k),
-                    mesh.is_open(l, k),
-                    &t.bcs.east,
-                    k,
-                    0.5 * mesh.x.width(l),
-                    area,
-                    flux,
-                    false,
-                ),
-                (None, None) => unreachable!("a face has at least one cell"),
-            }
-        }
-    }
+    sweep_faces(
+        t,
+        &mut a,
+        &mut b,
+        current,
+        &Sweep {
+            n: nx,
+            across: nz,
+            periodic: px,
+            width: &|i| mesh.x.width(i),
+            cell: &|i, k| (mesh.index(i, k), mesh.is_open(i, k)),
+            area: &|i, k| mesh.area_x(i, k),
+            flux: &|i, k| t.x_flux[k * (nx + 1) + i],
+            low: &t.bcs.west,
+            high: &t.bcs.east,
+        },
+    );
     // z-faces: face k of column i lies between cells k−1 and k.
-    for k in 0..=nz {
-        if pz && k == nz {
-            continue;
-        }
-        for i in 0..nx {
-            let area = mesh.area_z(i);
-            let flux = t.z_flux[k * nx + i];
-            let below = if k == 0 {
-                pz.then_some(nz - 1)
-            } else {
-                Some(k - 1)
-            };
-            let above = if k == nz { pz.then_some(0) } else { Some(k) };
-            match (below, above) {
-                (Some(l), Some(r)) => {
-                    let (dl, dr) = (0.5 * mesh.z.width(l), 0.5 * mesh.z.width(r));
-                    interior_face(
-                        t,
-                        &mut a,
-                        &mut b,
-                        current,
-                        [mesh.index(i, l), mesh.index(i, r)],
-                        [
-                            step(l, nz, false, pz).map(|q| mesh.index(i, q)),
-                            step(r, nz, true, pz).map(|q| mesh.index(i, q)),
-                        ],
-                        [mesh.is_open(i, l), mesh.is_open(i, r)],
-                        dl,
-                        dr,
-                        area,
-                        flux,
-                    );
-                }
-                (None, Some(r)) => boundary_face(
-                    t,
-                    &mut a,
-                    &mut b,
-                    mesh.index(i, r),
-                    mesh.is_open(i, r),
-                    &t.bcs.south,
-                    i,
-                    0.5 * mesh.z.width(r),
-                    area,
-                    flux,
-                    true,
-                ),
-                (Some(l), None) => boundary_face(
-                    t,
-                    &mut a,
-                    &mut b,
-                    mesh.index(i, l),
-                    mesh.is_open(i, l),
-                    &t.bcs.north,
-                    i,
-                    0.5 * mesh.z.width(l),
-                    area,
-                    flux,
-                    false,
-                ),
-                (None, None) => unreachable!("a face has at least one cell"),
-            }
-        }
-    }
+    sweep_faces(
+        t,
+        &mut a,
+        &mut b,
+        current,
+        &Sweep {
+            n: nz,
+            across: nx,
+            periodic: pz,
+            width: &|k| mesh.z.width(k),
+            cell: &|k, i| (mesh.index(i, k), mesh.is_open(i, k)),
+            area: &|_, i| mesh.area_z(i),
+            flux: &|k, i| t.z_flux[k * nx + i],
+            low: &t.bcs.south,
+            high: &t.bcs.north,
+        },
+    );
     (a, b)
 }
 
 /// Add the diffusive and convective flux of an interior face between cells
 /// `c = [left, right]` to both cells. `far = [left-of-left, right-of-right]`
 /// are the cells the TVD reconstruction needs.
+/// One direction of the face sweep: `n` cells along it, `across` lines of
+/// cells side by side; closures name a cell (index, open) by (along, across), and
+/// a face's area and flux by (face along, across).
+struct Sweep<'s> {
+    n: usize,
+    across: usize,
+    periodic: bool,
+    width: &'s dyn Fn(usize) -> f64,
+    cell: &'s dyn Fn(usize, usize) -> (usize, bool),
+    area: &'s dyn Fn(usize, usize) -> f64,
+    flux: &'s dyn Fn(usize, usize) -> f64,
+    low: &'s SideBc,
+    high: &'s SideBc,
+}
+
+/// Add every face of one direction: face f lies between cells f−1 and f.
+/// Each cell receives only its own two faces of this direction, in ascending
+/// order, so the sums do not depend on the direction's loop nesting.
+fn sweep_faces(t: &Transport<'_>, a: &mut Assembly, b: &mut [f64], current: &[f64], s: &Sweep<'_>) {
+    let n = s.n;
+    for j in 0..s.across {
+        let cell = |q: usize| (s.cell)(q, j);
+        for f in 0..=n {
+            if s.periodic && f == n {
+                continue; // periodic face already handled as face 0
+            }
+            let (area, flux) = ((s.area)(f, j), (s.flux)(f, j));
+            let lower = if f == 0 {
+                s.periodic.then_some(n - 1)
+            } else {
+                Some(f - 1)
+            };
+            let upper = if f == n {
+                s.periodic.then_some(0)
+            } else {
+                Some(f)
+            };
+            match (lower, upper) {
+                (Some(l), Some(r)) => interior_face(
+                    t,
+                    a,
+                    b,
+                    current,
+                    [cell(l).0, cell(r).0],
+                    [
+                        step(l, n, false, s.periodic).map(|q| cell(q).0),
+                        step(r, n, true, s.periodic).map(|q| cell(q).0),
+                    ],
+                    [cell(l).1, cell(r).1],
+                    0.5 * (s.width)(l),
+                    0.5 * (s.width)(r),
+                    area,
+                    flux,
+                ),
+                (None, Some(r)) => {
+                    let (p, open) = cell(r);
+                    boundary_face(
+                        t,
+                        a,
+                        b,
+                        p,
+                        open,
+                        s.low,
+                        j,
+                        0.5 * (s.width)(r),
+                        area,
+                        flux,
+                        true,
+                    )
+                }
+                (Some(l), None) => {
+                    let (p, open) = cell(l);
+                    boundary_face(
+                        t,
+                        a,
+                        b,
+                        p,
+                        open,
+                        s.high,
+                        j,
+                        0.5 * (s.width)(l),
+                        area,
+                        flux,
+                        false,
+                    )
+                }
+                (None, None) => unreachable!("a face has at least one cell"),
+            }
+        }
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn interior_face(
     t: &Transport<'_>,
