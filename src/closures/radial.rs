@@ -30,6 +30,11 @@ pub enum RadialModel {
     CarnahanStarling,
     /// Torquato (PRE 51, 3170, 1995) form of seed 000: Carnahan–Starling up to
     /// the freezing point φ_f, then g0_CS(φ_f)(φ_c − φ_f)/(φ_c − φ).
+    ///
+    /// As published the form is continuous at φ_f but its slope is not (at
+    /// φ_f = 0.49, φ_c = 0.636 dg0/dφ jumps from 29.7 to 39.0), so everything built
+    /// on g0′ — ∂p/∂φ, GD99's μ* — jumps there too; a Newton solver that
+    /// straddles φ_f can feel it (validation/fv/README.md, Jenkins–Berzi chute).
     Torquato {
         /// Freezing point φ_f (0.49 for hard spheres).
         #[serde(default = "default_phi_f")]
@@ -264,6 +269,18 @@ mod tests {
             carnahan_starling(0.49),
             max_relative = 1e-9
         );
+    }
+
+    #[test]
+    fn torquato_slope_jumps_at_freezing_as_published() {
+        // The documented C⁰ (not C¹) join: CS slope (2.5 − φ_f)/(1 − φ_f)⁴ = 29.71 below,
+        // g0_CS(φ_f)/(φ_c − φ_f) = 38.98 above (φ_f = 0.49, φ_c = 0.636).
+        let m = RadialModel::Torquato {
+            phi_f: 0.49,
+            phi_c: 0.636,
+        };
+        assert_relative_eq!(m.eval(0.49 - 1e-12).1, 29.7109, max_relative = 1e-5);
+        assert_relative_eq!(m.eval(0.49 + 1e-12).1, 38.9837, max_relative = 1e-5);
     }
 
     #[test]
