@@ -149,62 +149,29 @@ impl<const D: usize> ForceField<D> {
         measure: bool,
         kick: Option<f64>,
     ) -> ContactSums {
-        let law = self.law;
-        let start = &self.nlist.start;
-        let nbr = &self.nlist.j;
-        let (x, v, w, radius, mass) = (&p.x, &p.v, &p.w, &p.radius, &p.mass);
+        let inputs = PairInputs {
+            law: self.law,
+            start: &self.nlist.start,
+            nbr: &self.nlist.j,
+            x: &p.x,
+            v: &p.v,
+            w: &p.w,
+            radius: &p.radius,
+            mass: &p.mass,
+            bx,
+            measure,
+        };
+        let wide = wide_vectors();
         self.chunks.par_iter_mut().for_each(|c| {
-            let lo = c.rows.start;
-            c.f[lo..].fill(SVector::zeros());
-            c.t[lo..].fill(Spin::zeros());
-            let mut sums = ContactSums::default();
-            for i in c.rows.clone() {
-                let (xi, vi, wi, ri, mi) = (x[i], v[i], w[i], radius[i], mass[i]);
-                let mut fi = SVector::<f64, D>::zeros();
-                let mut ti = Spin::zeros();
-                let row = start[i]..start[i + 1];
-                let hist = &mut c.hist[row.start - c.offset..row.end - c.offset];
-                for (&jj, s) in nbr[row].iter().zip(hist.iter_mut()) {
-                    let j = jj as usize;
-                    let (del, ny) = bx.min_image(xi - x[j]);
-                    let rsq = del.norm_squared();
-                    let radsum = ri + radius[j];
-                    if rsq >= radsum * radsum {
-                        *s = SVector::zeros();
-                        continue;
-                    }
-                    let mut vr = vi - v[j];
-                    vr[0] -= bx.image_velocity(ny);
-                    let rj = radius[j];
-                    let mj = mass[j];
-                    let pair = PairState {
-                        del,
-                        rsq,
-                        radsum,
-                        vr,
-                        wsum: wi * ri + w[j] * rj,
-                        m_eff: mi * mj / (mi + mj),
-                    };
-                    let out = law.force(&pair, s);
-                    fi += out.f;
-                    c.f[j] -= out.f;
-                    ti -= out.n_cross_ft * ri;
-                    c.t[j] -= out.n_cross_ft * rj;
-                    if measure {
-                        for a in 0..D {
-                            for b in 0..D {
-                                sums.virial[3 * a + b] += del[a] * out.f[b];
-                            }
-                        }
-                        sums.normal_viscous += out.normal_viscous;
-                        sums.elastic += out.elastic;
-                        sums.contacts += 1;
-                    }
+            if wide {
+                // SAFETY: `wide_vectors` checked at run time that the CPU has AVX2 and FMA.
+                #[cfg(target_arch = "x86_64")]
+                unsafe {
+                    chunk_pairs_avx2(c, &inputs)
                 }
-                c.f[i] += fi;
-                c.t[i] += ti;
+            } else {
+                chunk_pairs(c, &inputs)
             }
-            c.sums = sums;
         });
         let chunks = &self.chunks;
         let (inv_mass, inv_inertia) = (&p.inv_mass, &p.inv_inertia);
@@ -234,4 +201,108 @@ impl<const D: usize> ForceField<D> {
         }
         total
     }
+}
+
+/// What the pair pass reads: the contact law, the list and the particle arrays.
+struct PairInputs<'a, const D: usize> {
+    law: ContactLaw,
+    start: &'a [usize],
+    nbr: &'a [u32],
+    x: &'a [SVector<f64, D>],
+    v: &'a [SVector<f64, D>],
+    w: &'a [Spin],
+    radius: &'a [f64],
+    mass: &'a [f64],
+    bx: &'a LeesEdwardsBox<D>,
+    measure: bool,
+}
+
+/// True when the CPU can run [`chunk_pairs_avx2`].
+fn wide_vectors() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// [`chunk_pairs`] compiled for AVX2 (the default x86-64 target is SSE2 only): the
+/// three-operand encodings and 16 vector registers remove most register copies and spills
+/// of the contact law. Rust never fuses a multiply and an add on its own, so the result is
+/// bit-for-bit that of the SSE2 build.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn chunk_pairs_avx2<const D: usize>(c: &mut Chunk<D>, inp: &PairInputs<'_, D>) {
+    chunk_pairs(c, inp)
+}
+
+/// Forces, torques and contact sums of the rows of one chunk into its own buffers.
+#[inline(always)]
+fn chunk_pairs<const D: usize>(c: &mut Chunk<D>, inp: &PairInputs<'_, D>) {
+    let PairInputs {
+        law,
+        start,
+        nbr,
+        x,
+        v,
+        w,
+        radius,
+        mass,
+        bx,
+        measure,
+    } = *inp;
+    let lo = c.rows.start;
+    c.f[lo..].fill(SVector::zeros());
+    c.t[lo..].fill(Spin::zeros());
+    let mut sums = ContactSums::default();
+    for i in c.rows.clone() {
+        let (xi, vi, wi, ri, mi) = (x[i], v[i], w[i], radius[i], mass[i]);
+        let mut fi = SVector::<f64, D>::zeros();
+        let mut ti = Spin::zeros();
+        let row = start[i]..start[i + 1];
+        let hist = &mut c.hist[row.start - c.offset..row.end - c.offset];
+        for (&jj, s) in nbr[row].iter().zip(hist.iter_mut()) {
+            let j = jj as usize;
+            let (del, ny) = bx.min_image(xi - x[j]);
+            let rsq = del.norm_squared();
+            let radsum = ri + radius[j];
+            if rsq >= radsum * radsum {
+                *s = SVector::zeros();
+                continue;
+            }
+            let mut vr = vi - v[j];
+            vr[0] -= bx.image_velocity(ny);
+            let rj = radius[j];
+            let mj = mass[j];
+            let pair = PairState {
+                del,
+                rsq,
+                radsum,
+                vr,
+                wsum: wi * ri + w[j] * rj,
+                m_eff: mi * mj / (mi + mj),
+            };
+            let out = law.force(&pair, s);
+            fi += out.f;
+            c.f[j] -= out.f;
+            ti -= out.n_cross_ft * ri;
+            c.t[j] -= out.n_cross_ft * rj;
+            if measure {
+                for a in 0..D {
+                    for b in 0..D {
+                        sums.virial[3 * a + b] += del[a] * out.f[b];
+                    }
+                }
+                sums.normal_viscous += out.normal_viscous;
+                sums.elastic += out.elastic;
+                sums.contacts += 1;
+            }
+        }
+        c.f[i] += fi;
+        c.t[i] += ti;
+    }
+    c.sums = sums;
 }
