@@ -306,3 +306,77 @@ fn chunk_pairs<const D: usize>(c: &mut Chunk<D>, inp: &PairInputs<'_, D>) {
     }
     c.sums = sums;
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::contact::{HistoryRotation, NormalDamping, NormalLaw};
+    use crate::dem::rng::Rng;
+    use nalgebra::Vector3;
+
+    #[test]
+    fn wide_pair_pass_is_bit_identical() {
+        // Reference: the same pass compiled for the default target. The AVX2 build may change
+        // only the instructions, never the rounding (no contraction into FMA), so every force,
+        // torque, spring and sum must agree to the bit, for a sheared frictional packing with
+        // overlaps, sliding and sticking contacts and Lees–Edwards images.
+        if !wide_vectors() {
+            return;
+        }
+        let mut rng = Rng::new(11);
+        let n = 400;
+        let mut bx = LeesEdwardsBox::new(Vector3::new(6.0, 6.0, 6.0));
+        bx.offset = 1.7;
+        bx.rate = 1.0;
+        let x = (0..n)
+            .map(|_| Vector3::from_fn(|k, _| rng.uniform() * bx.l[k]))
+            .collect();
+        let mut p = Particles::new(x, vec![0.5; n], 1.9);
+        for i in 0..n {
+            p.v[i] = Vector3::from_fn(|_, _| rng.normal());
+            p.w[i] = Vector3::from_fn(|_, _| rng.normal());
+        }
+        let law = ContactLaw {
+            normal: NormalLaw::Linear { k_n: 2e5 },
+            damping: NormalDamping::PerMass { gamma_n: 50.0 },
+            k_t: 2e5 * 2.0 / 7.0,
+            gamma_t_ratio: 0.5,
+            mu: 0.5,
+            rotation: HistoryRotation::Project,
+            dt: 2e-4,
+        };
+        let mut ff = ForceField::<3>::new(law, 0.3, n);
+        ff.update_list(&p, &bx).unwrap();
+        let inp = PairInputs {
+            law,
+            start: &ff.nlist.start,
+            nbr: &ff.nlist.j,
+            x: &p.x,
+            v: &p.v,
+            w: &p.w,
+            radius: &p.radius,
+            mass: &p.mass,
+            bx: &bx,
+            measure: true,
+        };
+        let mut narrow = ff.chunks[0].clone();
+        let mut wide = ff.chunks[0].clone();
+        // Three passes, so that the springs carried between steps are compared too.
+        for _ in 0..3 {
+            chunk_pairs(&mut narrow, &inp);
+            // SAFETY: wide_vectors() above checked AVX2 and FMA.
+            unsafe { chunk_pairs_avx2(&mut wide, &inp) };
+        }
+        assert!(narrow.sums.contacts > 0);
+        let bits = |c: &Chunk<3>| -> Vec<u64> {
+            let mut b: Vec<u64> = c.sums.virial.iter().map(|v| v.to_bits()).collect();
+            b.push(c.sums.normal_viscous.to_bits());
+            b.push(c.sums.elastic.to_bits());
+            for v in c.f.iter().chain(&c.hist).chain(&c.t) {
+                b.extend(v.iter().map(|a| a.to_bits()));
+            }
+            b
+        };
+        assert_eq!(bits(&narrow), bits(&wide));
+    }
+}
