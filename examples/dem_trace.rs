@@ -38,7 +38,10 @@ fn main() -> anyhow::Result<()> {
         .take(n)
         .map(numbers)
         .collect::<anyhow::Result<Vec<_>>>()?;
-    let x = rows.iter().map(|r| Vector3::new(r[0], r[1], r[2])).collect();
+    let x = rows
+        .iter()
+        .map(|r| Vector3::new(r[0], r[1], r[2]))
+        .collect();
     let mut p = Particles::new(x, vec![0.5; n], 6.0 / std::f64::consts::PI);
     for (v, r) in p.v.iter_mut().zip(&rows) {
         *v = Vector3::new(r[3], r[4], r[5]);
