@@ -16,6 +16,14 @@
 //! state. Starting granflow with offset −γ̇ L_y dt reproduces LAMMPS's trajectory; without it a
 //! collision through the y boundary differs at the 10⁻³ level (a slightly different impact
 //! parameter), which this test also checks, so it resolves the image position to one step.
+//!
+//! What does differ is a LAMMPS error at the box flip (`flip yes`, each unit of strain at
+//! tilt L_x/2): FixDeform::pre_exchange re-wraps the atoms with Domain::remap(x, image),
+//! which has no velocity argument, so an atom that crossed a y face since the last
+//! neighbour build (LAMMPS re-wraps only then) is moved by L_y without the `remap v` jump
+//! γ̇ L_y of its x velocity, and keeps a peculiar velocity of ≈ γ̇ L_y. At the dilute point
+//! that heats LAMMPS's gas: validation/dem/README.md, "Agreement". The last test pins
+//! granflow's treatment of that case.
 
 use granflow::dem::cell::{Protocol, ShearCell};
 use granflow::dem::contact::{ContactLaw, HistoryRotation, NormalDamping, NormalLaw};
@@ -145,4 +153,30 @@ fn oblique_collision_in_the_sheared_box_follows_lammps_step_by_step() {
     let dev = deviation(&c, lammps);
     assert!(dev < 1e-11, "deviation from LAMMPS {dev:e}");
     assert!((c.p.v[0][1] - 1.0).abs() > 1.5);
+}
+
+#[test]
+fn velocity_jump_is_applied_when_a_crossing_coincides_with_the_offset_wrap() {
+    // LAMMPS 29 Sep 2021 misses exactly this (module comment): when `fix deform ... flip yes`
+    // flips the box it re-wraps the atoms that crossed a y face since the last neighbour
+    // build with Domain::remap, which moves them by L_y but leaves out the `remap v`
+    // velocity jump γ̇ L_y. granflow wraps offset and particles in the same step; the
+    // expected values are the Lees–Edwards map (lees_edwards.rs) applied by hand.
+    let (vx, vy) = (0.25, 1.0);
+    // Offset 3 − 3 dt grows by γ̇ L_y dt = 6 dt in the step to 3 + 3 dt and wraps to −3 + 3 dt;
+    // the sphere starts half a step's flight below the top face.
+    let mut c = cell(
+        [[1.0, L - 0.5 * vy * DT, 3.0], [4.0, 3.0, 3.0]],
+        [[vx, vy, 0.0], [0.0, 0.0, 0.0]],
+        0.5 * L - 0.5 * RATE * L * DT,
+    );
+    c.advance(false).unwrap();
+    let offset = -0.5 * L + 0.5 * RATE * L * DT;
+    assert!((c.bx.offset - offset).abs() < 1e-15);
+    // Re-entered at the bottom, shifted by −δ in x, x velocity lowered by γ̇ L_y.
+    let x_expected = (1.0 + vx * DT - offset).rem_euclid(L);
+    assert!((c.p.x[0][1] - 0.5 * vy * DT).abs() < 1e-15);
+    assert!((c.p.x[0][0] - x_expected).abs() < 1e-14);
+    assert_eq!(c.p.v[0][0], vx - RATE * L);
+    assert_eq!(c.p.v[0][1], vy);
 }
