@@ -159,19 +159,24 @@ impl<const D: usize> ShearCell<D> {
         // Kick, drift and Lees–Edwards re-imaging in one pass over the particles.
         let bx = &self.bx;
         let p = &mut self.p;
-        p.v.par_iter_mut()
-            .zip(p.x.par_iter_mut())
-            .zip(p.w.par_iter_mut())
+        let (f, t, inv_mass, inv_inertia) = (&p.f, &p.t, &p.inv_mass, &p.inv_inertia);
+        p.v.par_chunks_mut(PARTICLES_PER_TASK)
+            .zip(p.x.par_chunks_mut(PARTICLES_PER_TASK))
+            .zip(p.w.par_chunks_mut(PARTICLES_PER_TASK))
             .enumerate()
-            .with_min_len(PARTICLES_PER_TASK)
-            .for_each(|(i, ((v, x), w))| {
-                *v += p.f[i] * (half * p.inv_mass[i]);
-                *w += p.t[i] * (half * p.inv_inertia[i]);
-                *x += *v * dt;
-                if let Some(s) = dilation {
-                    x[1] *= s;
+            .for_each(|(c, ((v, x), w))| {
+                // A plain loop per task (not a closure call per particle), so it inlines.
+                let first = c * PARTICLES_PER_TASK;
+                for (k, ((v, x), w)) in v.iter_mut().zip(x).zip(w).enumerate() {
+                    let i = first + k;
+                    *v += f[i] * (half * inv_mass[i]);
+                    *w += t[i] * (half * inv_inertia[i]);
+                    *x += *v * dt;
+                    if let Some(s) = dilation {
+                        x[1] *= s;
+                    }
+                    bx.wrap(x, v);
                 }
-                bx.wrap(x, v);
             });
         self.forces.update_list(&self.p, &self.bx)?;
         let measure = measure || self.servo.is_some();

@@ -8,8 +8,9 @@
 //! F_n = k_n δ n − m_eff γ_n v_n,  F_t = −k_t s − m_eff γ_t v_t,  |F_t| ≤ μ |F_n|,
 //! with the spring s rescaled on slip so that k_t s + m_eff γ_t v_t sits on the Coulomb circle.
 
-use super::spin::{cross, spin_cross, Spin};
-use nalgebra::SVector;
+use super::lanes::Lane;
+use super::spin::{cross, spin_cross};
+use nalgebra::{SVector, Vector3};
 
 /// Elastic normal force law.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -77,74 +78,85 @@ pub struct ContactLaw {
     pub dt: f64,
 }
 
-/// Geometry and kinematics of one overlapping pair, i seen from j.
+/// Geometry and kinematics of one overlapping pair, i seen from j (`T = f64`), or of several
+/// pairs, one per lane (`T = F64s<L>`, see [`super::lanes`]).
 #[derive(Clone, Copy, Debug)]
-pub struct PairState<const D: usize> {
+pub struct PairState<T: Lane, const D: usize> {
     /// x_i − x_j (minimum image).
-    pub del: SVector<f64, D>,
+    pub del: SVector<T, D>,
     /// |del|².
-    pub rsq: f64,
+    pub rsq: T,
     /// r_i + r_j.
-    pub radsum: f64,
+    pub radsum: T,
     /// v_i − v_j (image velocity included).
-    pub vr: SVector<f64, D>,
+    pub vr: SVector<T, D>,
     /// r_i ω_i + r_j ω_j.
-    pub wsum: Spin,
+    pub wsum: Vector3<T>,
     /// m_i m_j / (m_i + m_j).
-    pub m_eff: f64,
+    pub m_eff: T,
 }
 
 /// What a contact returns: the force on i, the lever for the torques and the energy terms.
 #[derive(Clone, Copy, Debug)]
-pub struct ContactOut<const D: usize> {
+pub struct ContactOut<T: Lane, const D: usize> {
     /// Force on i (j receives −f).
-    pub f: SVector<f64, D>,
+    pub f: SVector<T, D>,
     /// n × F_t: torque on i is −r_i n × F_t, on j −r_j n × F_t.
-    pub n_cross_ft: Spin,
+    pub n_cross_ft: Vector3<T>,
     /// Power dissipated by the normal dashpot, c v_n² (≥ 0).
-    pub normal_viscous: f64,
+    pub normal_viscous: T,
     /// Elastic energy stored in the normal and tangential springs.
-    pub elastic: f64,
-    /// Normal force magnitude (signed: negative when the dashpot pulls).
-    pub f_n: f64,
+    pub elastic: T,
+}
+
+/// `a` in the lanes where `mask` holds, else `b`, component by component.
+#[inline(always)]
+fn select<T: Lane, const D: usize>(
+    mask: T::Mask,
+    a: SVector<T, D>,
+    b: SVector<T, D>,
+) -> SVector<T, D> {
+    a.zip_map(&b, |x, y| T::select(mask, x, y))
 }
 
 impl ContactLaw {
     /// Force of an overlapping pair (caller guarantees rsq < radsum²), updating the tangential
-    /// spring `s` stored for the pair.
+    /// spring `s` stored for the pair. Generic over [`Lane`]: with `T = F64s<L>` it evaluates
+    /// L pairs at once, each lane bit-for-bit the `f64` result.
     #[inline(always)]
-    pub fn force<const D: usize>(
+    pub fn force<T: Lane, const D: usize>(
         &self,
-        p: &PairState<D>,
-        s: &mut SVector<f64, D>,
-    ) -> ContactOut<D> {
+        p: &PairState<T, D>,
+        s: &mut SVector<T, D>,
+    ) -> ContactOut<T, D> {
         let r = p.rsq.sqrt();
-        let rinv = 1.0 / r;
+        let rinv = T::splat(1.0) / r;
         let n = p.del * rinv;
         let delta = p.radsum - r;
         let vn = p.vr.dot(&n);
         // Elastic part, then the dashpot coefficient c (force per velocity).
-        let k_n = self.normal.k_n();
+        let k_n = T::splat(self.normal.k_n());
         let (f_el, e_el) = match self.normal {
-            NormalLaw::Linear { .. } => (k_n * delta, 0.5 * k_n * delta * delta),
+            NormalLaw::Linear { .. } => (k_n * delta, T::splat(0.5) * k_n * delta * delta),
             NormalLaw::Hertz { .. } => {
                 let sd = delta.sqrt();
-                (k_n * delta * sd, 0.4 * k_n * delta * delta * sd)
+                (k_n * delta * sd, T::splat(0.4) * k_n * delta * delta * sd)
             }
         };
         let c = match self.damping {
-            NormalDamping::PerMass { gamma_n } => p.m_eff * gamma_n,
-            NormalDamping::Restitution { beta } => beta * (p.m_eff * k_n).sqrt(),
-            NormalDamping::Tsuji { alpha } => alpha * (p.m_eff * k_n).sqrt() * delta.sqrt().sqrt(),
+            NormalDamping::PerMass { gamma_n } => p.m_eff * T::splat(gamma_n),
+            NormalDamping::Restitution { beta } => T::splat(beta) * (p.m_eff * k_n).sqrt(),
+            NormalDamping::Tsuji { alpha } => {
+                T::splat(alpha) * (p.m_eff * k_n).sqrt() * delta.sqrt().sqrt()
+            }
         };
         let f_n = f_el - c * vn;
         let mut f = n * f_n;
         let mut out = ContactOut {
             f,
-            n_cross_ft: Spin::zeros(),
+            n_cross_ft: Vector3::zeros(),
             normal_viscous: c * vn * vn,
             elastic: e_el,
-            f_n,
         };
         if self.mu == 0.0 {
             return out;
@@ -154,36 +166,35 @@ impl ContactLaw {
         let wr = p.wsum * rinv;
         let vtr = vt - spin_cross(&wr, &p.del);
         // Spring update, then bring it into the current tangent plane.
-        *s += vtr * self.dt;
+        *s += vtr * T::splat(self.dt);
         let s_pre = *s;
         let rsht = s.dot(&p.del) / p.rsq;
         *s -= p.del * rsht;
         if self.rotation == HistoryRotation::Rotate {
-            let m = s.norm();
-            if m > 0.0 {
-                *s *= s_pre.norm() / m;
-            }
+            let m = s.dot(s).sqrt();
+            *s = select(m.gt(T::zero()), *s * (s_pre.dot(&s_pre).sqrt() / m), *s);
         }
-        let c_t = c * self.gamma_t_ratio;
-        let mut fs = -(*s * self.k_t + vtr * c_t);
-        let fs2 = fs.norm_squared();
-        let fmax = self.mu * f_n.abs();
-        // Compare squares so that the square roots are taken only for sliding contacts.
-        if fs2 > fmax * fmax {
-            if s_pre != SVector::<f64, D>::zeros() {
-                // Slip: put k_t s + c_t v_t on the Coulomb circle (LAMMPS's rescaling).
-                let ratio = fmax / fs2.sqrt();
-                let damp = vtr * (c_t / self.k_t);
-                *s = (*s + damp) * ratio - damp;
-                fs *= ratio;
-            } else {
-                fs = SVector::zeros();
-            }
+        let k_t = T::splat(self.k_t);
+        let c_t = c * T::splat(self.gamma_t_ratio);
+        let mut fs = -(*s * k_t + vtr * c_t);
+        let fs2 = fs.dot(&fs);
+        let fmax = T::splat(self.mu) * f_n.abs();
+        // Sliding: |F_t| over the Coulomb limit (squares compared, as no root is needed to
+        // decide). A spring that was not stretched (first step of a contact) gives F_t = 0.
+        let slide = fs2.gt(fmax * fmax);
+        let mut moving = s_pre[0].nonzero();
+        for k in 1..D {
+            moving = moving | s_pre[k].nonzero();
         }
+        // Slip: put k_t s + c_t v_t on the Coulomb circle (LAMMPS's rescaling).
+        let ratio = fmax / fs2.sqrt();
+        let damp = vtr * (c_t / k_t);
+        *s = select(slide & moving, (*s + damp) * ratio - damp, *s);
+        fs = select(slide, select(moving, fs * ratio, SVector::zeros()), fs);
         f += fs;
         out.f = f;
         out.n_cross_ft = cross(&n, &fs);
-        out.elastic += 0.5 * self.k_t * s.norm_squared();
+        out.elastic += T::splat(0.5) * k_t * s.dot(s);
         out
     }
 }

@@ -5,11 +5,12 @@
 
 use super::cell::PARTICLES_PER_TASK;
 use super::contact::{ContactLaw, PairState};
+use super::lanes::{F64s, Lane};
 use super::lees_edwards::LeesEdwardsBox;
 use super::neighbour::{NeighbourError, NeighbourList};
 use super::particles::Particles;
 use super::spin::Spin;
-use nalgebra::SVector;
+use nalgebra::{SVector, Vector3};
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -46,6 +47,7 @@ struct Chunk<const D: usize> {
     f: Vec<SVector<f64, D>>,
     t: Vec<Spin>,
     sums: ContactSums,
+    pending: Box<Pending<D>>,
 }
 
 /// Contact law, neighbour list and tangential-spring history of all pairs.
@@ -70,6 +72,7 @@ impl<const D: usize> ForceField<D> {
                 f: vec![SVector::zeros(); n],
                 t: vec![Spin::zeros(); n],
                 sums: ContactSums::default(),
+                pending: Pending::new(),
             })
             .collect();
         Self {
@@ -170,29 +173,34 @@ impl<const D: usize> ForceField<D> {
                     chunk_pairs_avx2(c, &inputs)
                 }
             } else {
-                chunk_pairs(c, &inputs)
+                chunk_pairs::<Wide, D>(c, &inputs)
             }
         });
         let chunks = &self.chunks;
         let (inv_mass, inv_inertia) = (&p.inv_mass, &p.inv_inertia);
-        p.f.par_iter_mut()
-            .zip(p.t.par_iter_mut())
-            .zip(p.v.par_iter_mut())
-            .zip(p.w.par_iter_mut())
+        p.f.par_chunks_mut(PARTICLES_PER_TASK)
+            .zip(p.t.par_chunks_mut(PARTICLES_PER_TASK))
+            .zip(p.v.par_chunks_mut(PARTICLES_PER_TASK))
+            .zip(p.w.par_chunks_mut(PARTICLES_PER_TASK))
             .enumerate()
-            .with_min_len(PARTICLES_PER_TASK)
-            .for_each(|(i, (((f, t), v), w))| {
-                let mut fs = SVector::<f64, D>::zeros();
-                let mut ts = Spin::zeros();
-                for c in chunks.iter().filter(|c| c.rows.start <= i) {
-                    fs += c.f[i];
-                    ts += c.t[i];
-                }
-                *f = fs;
-                *t = ts;
-                if let Some(h) = kick {
-                    *v += fs * (h * inv_mass[i]);
-                    *w += ts * (h * inv_inertia[i]);
+            .for_each(|(c, (((f, t), v), w))| {
+                let first = c * PARTICLES_PER_TASK;
+                let end = first + f.len();
+                let parts = chunks.iter().filter(move |ch| ch.rows.start < end);
+                for (k, (((f, t), v), w)) in f.iter_mut().zip(t).zip(v).zip(w).enumerate() {
+                    let i = first + k;
+                    let mut fs = SVector::<f64, D>::zeros();
+                    let mut ts = Spin::zeros();
+                    for ch in parts.clone().filter(|ch| ch.rows.start <= i) {
+                        fs += ch.f[i];
+                        ts += ch.t[i];
+                    }
+                    *f = fs;
+                    *t = ts;
+                    if let Some(h) = kick {
+                        *v += fs * (h * inv_mass[i]);
+                        *w += ts * (h * inv_inertia[i]);
+                    }
                 }
             });
         let mut total = ContactSums::default();
@@ -217,6 +225,231 @@ struct PairInputs<'a, const D: usize> {
     measure: bool,
 }
 
+/// Lanes of the batched contact law: four f64, one AVX2 register.
+type Wide = F64s<4>;
+
+/// Contacts gathered before the batched law runs: small enough that inputs and outputs stay
+/// in the L1 cache, large enough to amortise the hand-over.
+const BATCH: usize = 64;
+/// Batch capacity with room to pad the last lanes.
+const CAP: usize = BATCH + 8;
+
+/// Overlapping pairs found by the overlap pass, waiting for the contact law: the pair
+/// identities, then one column per law input and output (lane-major, so that a group of
+/// lanes is one vector load or store per field).
+#[derive(Clone, Debug)]
+struct Pending<const D: usize> {
+    len: usize,
+    i: [u32; CAP],
+    j: [u32; CAP],
+    /// Index of the pair's spring in the chunk's history.
+    k: [u32; CAP],
+    del: [[f64; CAP]; D],
+    /// y image index of j (Lees–Edwards velocity jump).
+    ny: [f64; CAP],
+    rsq: [f64; CAP],
+    radsum: [f64; CAP],
+    vr: [[f64; CAP]; D],
+    wsum: [[f64; CAP]; 3],
+    mi: [f64; CAP],
+    mj: [f64; CAP],
+    ri: [f64; CAP],
+    rj: [f64; CAP],
+    /// The spring: before the law, after it.
+    s: [[f64; CAP]; D],
+    /// Outputs: force on i, torques r_i n × F_t and r_j n × F_t, dashpot power, elastic energy.
+    f: [[f64; CAP]; D],
+    ti: [[f64; CAP]; 3],
+    tj: [[f64; CAP]; 3],
+    viscous: [f64; CAP],
+    elastic: [f64; CAP],
+}
+
+impl<const D: usize> Pending<D> {
+    fn new() -> Box<Self> {
+        let z = [0.0; CAP];
+        Box::new(Self {
+            len: 0,
+            i: [0; CAP],
+            j: [0; CAP],
+            k: [0; CAP],
+            del: [z; D],
+            ny: z,
+            rsq: z,
+            radsum: z,
+            vr: [z; D],
+            wsum: [z; 3],
+            mi: z,
+            mj: z,
+            ri: z,
+            rj: z,
+            s: [z; D],
+            f: [z; D],
+            ti: [z; 3],
+            tj: [z; 3],
+            viscous: z,
+            elastic: z,
+        })
+    }
+
+    /// Copy slot `from` into `to` (every input), to fill the lanes past the last contact.
+    fn pad(&mut self, from: usize, to: usize) {
+        for k in 0..D {
+            self.del[k][to] = self.del[k][from];
+            self.vr[k][to] = self.vr[k][from];
+            self.s[k][to] = self.s[k][from];
+        }
+        for k in 0..3 {
+            self.wsum[k][to] = self.wsum[k][from];
+        }
+        for a in [
+            &mut self.rsq,
+            &mut self.radsum,
+            &mut self.mi,
+            &mut self.mj,
+            &mut self.ri,
+            &mut self.rj,
+        ] {
+            a[to] = a[from];
+        }
+    }
+
+    /// Velocities, spins, masses and radii of the pending contacts (the overlap pass stored
+    /// only what the test needed).
+    #[inline(always)]
+    fn gather(&mut self, inp: &PairInputs<'_, D>) {
+        let PairInputs {
+            v,
+            w,
+            radius,
+            mass,
+            bx,
+            ..
+        } = *inp;
+        for q in 0..self.len {
+            let (i, j) = (self.i[q] as usize, self.j[q] as usize);
+            let (ri, rj) = (radius[i], radius[j]);
+            let mut vr = v[i] - v[j];
+            vr[0] -= bx.image_velocity(self.ny[q]);
+            let wsum = w[i] * ri + w[j] * rj;
+            for a in 0..D {
+                self.vr[a][q] = vr[a];
+            }
+            for a in 0..3 {
+                self.wsum[a][q] = wsum[a];
+            }
+            (self.mi[q], self.mj[q], self.ri[q], self.rj[q]) = (mass[i], mass[j], ri, rj);
+        }
+    }
+
+    /// The contact law on every pending contact, `T::WIDTH` at a time.
+    #[inline(always)]
+    fn evaluate<T: Lane>(&mut self, law: &ContactLaw) {
+        let n = self.len;
+        let w = T::WIDTH;
+        let padded = n.div_ceil(w) * w;
+        for q in n..padded {
+            self.pad(n - 1, q);
+        }
+        let vec =
+            |a: &[[f64; CAP]; D], q: usize| SVector::<T, D>::from_fn(|k, _| T::load(&a[k][q..]));
+        for q in (0..padded).step_by(w) {
+            let lane = |a: &[f64; CAP]| T::load(&a[q..]);
+            let (mi, mj, ri, rj) = (
+                lane(&self.mi),
+                lane(&self.mj),
+                lane(&self.ri),
+                lane(&self.rj),
+            );
+            let pair = PairState {
+                del: vec(&self.del, q),
+                rsq: lane(&self.rsq),
+                radsum: lane(&self.radsum),
+                vr: vec(&self.vr, q),
+                wsum: Vector3::from_fn(|k, _| T::load(&self.wsum[k][q..])),
+                m_eff: mi * mj / (mi + mj),
+            };
+            let mut spring = vec(&self.s, q);
+            let out = law.force(&pair, &mut spring);
+            for k in 0..D {
+                spring[k].store(&mut self.s[k][q..]);
+                out.f[k].store(&mut self.f[k][q..]);
+            }
+            for k in 0..3 {
+                (out.n_cross_ft[k] * ri).store(&mut self.ti[k][q..]);
+                (out.n_cross_ft[k] * rj).store(&mut self.tj[k][q..]);
+            }
+            out.normal_viscous.store(&mut self.viscous[q..]);
+            out.elastic.store(&mut self.elastic[q..]);
+        }
+    }
+}
+
+/// Per-row accumulation of the scatter pass: the row being summed and its force and torque,
+/// added to the chunk buffers when the row changes (the order of a plain serial loop).
+struct RowSum<const D: usize> {
+    i: usize,
+    f: SVector<f64, D>,
+    t: Spin,
+}
+
+impl<const D: usize> RowSum<D> {
+    fn flush(&mut self, f: &mut [SVector<f64, D>], t: &mut [Spin]) {
+        f[self.i] += self.f;
+        t[self.i] += self.t;
+        self.f = SVector::zeros();
+        self.t = Spin::zeros();
+    }
+}
+
+/// Gather the particle data of the pending contacts, run the law on them and add their
+/// forces, torques and sums, in list order.
+#[inline(always)]
+fn flush_pending<T: Lane, const D: usize>(
+    c: &mut Chunk<D>,
+    row: &mut RowSum<D>,
+    inp: &PairInputs<'_, D>,
+    sums: &mut ContactSums,
+) {
+    if c.pending.len == 0 {
+        return;
+    }
+    c.pending.gather(inp);
+    c.pending.evaluate::<T>(&inp.law);
+    let Chunk {
+        pending,
+        hist,
+        f: cf,
+        t: ct,
+        ..
+    } = c;
+    let pd = &**pending;
+    for q in 0..pd.len {
+        let (i, j) = (pd.i[q] as usize, pd.j[q] as usize);
+        if i != row.i {
+            row.flush(cf, ct);
+            row.i = i;
+        }
+        let f = SVector::<f64, D>::from_fn(|k, _| pd.f[k][q]);
+        hist[pd.k[q] as usize] = SVector::from_fn(|k, _| pd.s[k][q]);
+        row.f += f;
+        cf[j] -= f;
+        row.t -= Spin::from_fn(|k, _| pd.ti[k][q]);
+        ct[j] -= Spin::from_fn(|k, _| pd.tj[k][q]);
+        if inp.measure {
+            for a in 0..D {
+                for b in 0..D {
+                    sums.virial[3 * a + b] += pd.del[a][q] * f[b];
+                }
+            }
+            sums.normal_viscous += pd.viscous[q];
+            sums.elastic += pd.elastic[q];
+            sums.contacts += 1;
+        }
+    }
+    pending.len = 0;
+}
+
 /// True when the CPU can run [`chunk_pairs_avx2`].
 fn wide_vectors() -> bool {
     #[cfg(target_arch = "x86_64")]
@@ -229,80 +462,64 @@ fn wide_vectors() -> bool {
     }
 }
 
-/// [`chunk_pairs`] compiled for AVX2 (the default x86-64 target is SSE2 only): the
-/// three-operand encodings and 16 vector registers remove most register copies and spills
-/// of the contact law. Rust never fuses a multiply and an add on its own, so the result is
-/// bit-for-bit that of the SSE2 build.
+/// [`chunk_pairs`] on four lanes compiled for AVX2 (the default x86-64 target is SSE2 only):
+/// each lane operation of the contact law becomes one 256-bit instruction. Rust never fuses
+/// a multiply and an add on its own, so every lane is bit-for-bit the `f64` result.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn chunk_pairs_avx2<const D: usize>(c: &mut Chunk<D>, inp: &PairInputs<'_, D>) {
-    chunk_pairs(c, inp)
+    chunk_pairs::<Wide, D>(c, inp)
 }
 
-/// Forces, torques and contact sums of the rows of one chunk into its own buffers.
+/// Forces, torques and contact sums of the rows of one chunk into its own buffers, in passes
+/// over batches of contacts: overlap test of every listed pair (branch-free: each pair is
+/// written to the next free slot, which advances only if it overlaps), gather, contact law
+/// (`T` lanes at a time), scatter in list order.
 #[inline(always)]
-fn chunk_pairs<const D: usize>(c: &mut Chunk<D>, inp: &PairInputs<'_, D>) {
+fn chunk_pairs<T: Lane, const D: usize>(c: &mut Chunk<D>, inp: &PairInputs<'_, D>) {
     let PairInputs {
-        law,
         start,
         nbr,
         x,
-        v,
-        w,
         radius,
-        mass,
         bx,
-        measure,
+        ..
     } = *inp;
     let lo = c.rows.start;
     c.f[lo..].fill(SVector::zeros());
     c.t[lo..].fill(Spin::zeros());
     let mut sums = ContactSums::default();
+    let mut row = RowSum {
+        i: lo,
+        f: SVector::zeros(),
+        t: Spin::zeros(),
+    };
     for i in c.rows.clone() {
-        let (xi, vi, wi, ri, mi) = (x[i], v[i], w[i], radius[i], mass[i]);
-        let mut fi = SVector::<f64, D>::zeros();
-        let mut ti = Spin::zeros();
-        let row = start[i]..start[i + 1];
-        let hist = &mut c.hist[row.start - c.offset..row.end - c.offset];
-        for (&jj, s) in nbr[row].iter().zip(hist.iter_mut()) {
-            let j = jj as usize;
-            let (del, ny) = bx.min_image(xi - x[j]);
+        let (xi, ri) = (x[i], radius[i]);
+        for k in start[i] - c.offset..start[i + 1] - c.offset {
+            let j = nbr[k + c.offset];
+            let (del, ny) = bx.min_image(xi - x[j as usize]);
             let rsq = del.norm_squared();
-            let radsum = ri + radius[j];
-            if rsq >= radsum * radsum {
-                *s = SVector::zeros();
-                continue;
+            let radsum = ri + radius[j as usize];
+            let pd = &mut *c.pending;
+            let q = pd.len;
+            (pd.i[q], pd.j[q], pd.k[q]) = (i as u32, j, k as u32);
+            for a in 0..D {
+                pd.del[a][q] = del[a];
+                pd.s[a][q] = c.hist[k][a];
             }
-            let mut vr = vi - v[j];
-            vr[0] -= bx.image_velocity(ny);
-            let rj = radius[j];
-            let mj = mass[j];
-            let pair = PairState {
-                del,
-                rsq,
-                radsum,
-                vr,
-                wsum: wi * ri + w[j] * rj,
-                m_eff: mi * mj / (mi + mj),
-            };
-            let out = law.force(&pair, s);
-            fi += out.f;
-            c.f[j] -= out.f;
-            ti -= out.n_cross_ft * ri;
-            c.t[j] -= out.n_cross_ft * rj;
-            if measure {
-                for a in 0..D {
-                    for b in 0..D {
-                        sums.virial[3 * a + b] += del[a] * out.f[b];
-                    }
-                }
-                sums.normal_viscous += out.normal_viscous;
-                sums.elastic += out.elastic;
-                sums.contacts += 1;
+            (pd.ny[q], pd.rsq[q], pd.radsum[q]) = (ny, rsq, radsum);
+            // A pair out of contact loses its spring; a contact gets it back from the law.
+            c.hist[k] = SVector::zeros();
+            pd.len += usize::from(rsq < radsum * radsum);
+            if pd.len == BATCH {
+                flush_pending::<T, D>(c, &mut row, inp, &mut sums);
             }
         }
-        c.f[i] += fi;
-        c.t[i] += ti;
+    }
+    flush_pending::<T, D>(c, &mut row, inp, &mut sums);
+    if !c.rows.is_empty() {
+        row.flush(&mut c.f, &mut c.t);
     }
     c.sums = sums;
 }
@@ -363,7 +580,7 @@ mod tests {
         let mut wide = ff.chunks[0].clone();
         // Three passes, so that the springs carried between steps are compared too.
         for _ in 0..3 {
-            chunk_pairs(&mut narrow, &inp);
+            chunk_pairs::<f64, 3>(&mut narrow, &inp);
             // SAFETY: wide_vectors() above checked AVX2 and FMA.
             unsafe { chunk_pairs_avx2(&mut wide, &inp) };
         }

@@ -46,34 +46,26 @@ impl<const D: usize> LeesEdwardsBox<D> {
 
     /// Minimum-image separation x_i − x_j for two particles inside the box, and the y image
     /// index n_y of j (−1, 0, 1) it used: j's image sits at x_j + n_y (δ, L_y, 0).
+    ///
+    /// Written without branches (each correction is n L with n ∈ {−1, 0, 1} from two
+    /// compares): the pair loop calls it for every listed pair, where a branch on the
+    /// direction would be mispredicted. n L is exact for these n, so the result is the same,
+    /// to the bit, as subtracting or adding L conditionally.
     #[inline(always)]
     pub fn min_image(&self, mut d: SVector<f64, D>) -> (SVector<f64, D>, f64) {
+        let image = |a: f64, l: f64| f64::from(a > 0.5 * l) - f64::from(a < -0.5 * l);
         let ly = self.l[1];
-        let mut ny = 0.0;
-        if d[1] > 0.5 * ly {
-            d[1] -= ly;
-            ny = 1.0;
-        } else if d[1] < -0.5 * ly {
-            d[1] += ly;
-            ny = -1.0;
-        }
+        let ny = image(d[1], ly);
+        d[1] -= ny * ly;
         let lx = self.l[0];
         d[0] -= ny * self.offset;
         // |offset| ≤ L_x/2 and both x in [0, L_x): |d_x| < 1.5 L_x, so two corrections suffice.
         for _ in 0..2 {
-            if d[0] > 0.5 * lx {
-                d[0] -= lx;
-            } else if d[0] < -0.5 * lx {
-                d[0] += lx;
-            }
+            d[0] -= image(d[0], lx) * lx;
         }
         for k in 2..D {
             let lk = self.l[k];
-            if d[k] > 0.5 * lk {
-                d[k] -= lk;
-            } else if d[k] < -0.5 * lk {
-                d[k] += lk;
-            }
+            d[k] -= image(d[k], lk) * lk;
         }
         (d, ny)
     }

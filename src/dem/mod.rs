@@ -14,6 +14,7 @@ pub mod cell;
 pub mod checkpoint;
 pub mod contact;
 pub mod forces;
+pub mod lanes;
 pub mod lees_edwards;
 pub mod measure;
 pub mod neighbour;

@@ -4,6 +4,7 @@
 //! vectors has only a z component, so the in-plane spin components start at zero and stay exactly
 //! zero; one storage type then serves both dimensions without a trait bound on every function.
 
+use super::lanes::Lane;
 use nalgebra::{SVector, Vector3};
 
 /// Angular velocity or torque (3 components in both dimensions, see the module note).
@@ -19,8 +20,8 @@ pub(crate) const fn assert_dimension(d: usize) {
 
 /// ω × r for an in-dimension vector r (2D: ω = ω_z e_z).
 #[inline(always)]
-pub fn spin_cross<const D: usize>(w: &Spin, r: &SVector<f64, D>) -> SVector<f64, D> {
-    let mut out = SVector::<f64, D>::zeros();
+pub fn spin_cross<T: Lane, const D: usize>(w: &Vector3<T>, r: &SVector<T, D>) -> SVector<T, D> {
+    let mut out = SVector::<T, D>::zeros();
     if D == 3 {
         out[0] = w[1] * r[2] - w[2] * r[1];
         out[1] = w[2] * r[0] - w[0] * r[2];
@@ -34,15 +35,15 @@ pub fn spin_cross<const D: usize>(w: &Spin, r: &SVector<f64, D>) -> SVector<f64,
 
 /// a × b for in-dimension vectors (2D: the z component only).
 #[inline(always)]
-pub fn cross<const D: usize>(a: &SVector<f64, D>, b: &SVector<f64, D>) -> Spin {
+pub fn cross<T: Lane, const D: usize>(a: &SVector<T, D>, b: &SVector<T, D>) -> Vector3<T> {
     if D == 3 {
-        Spin::new(
+        Vector3::new(
             a[1] * b[2] - a[2] * b[1],
             a[2] * b[0] - a[0] * b[2],
             a[0] * b[1] - a[1] * b[0],
         )
     } else {
-        Spin::new(0.0, 0.0, a[0] * b[1] - a[1] * b[0])
+        Vector3::new(T::zero(), T::zero(), a[0] * b[1] - a[1] * b[0])
     }
 }
 

@@ -3,7 +3,8 @@
 # (binary /usr/bin/lmp), mpirun (OpenMPI, pulled in by the package) and python3. Runs in scratch
 # directories (restart files stay out of git); writes raw/<point>_seed<S>/ (trimmed log, averaged
 # series), results_{reference,dilute}.json and benchmark.json next to this script.
-#   ./run.sh [SCRATCH]      (default /tmp/granflow-lammps); about 45 min of one free core.
+#   ./run.sh [SCRATCH]      (default /tmp/granflow-lammps); about 100 min of one free core.
+#   ONLY="dilute:20261219:100" ./run.sh   runs just the listed POINT:SEED:STRAIN_END runs.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
 S="${1:-/tmp/granflow-lammps}"
@@ -33,10 +34,15 @@ PY
   cp "$d/ave_$1.dat" "$d/contacts_$1.dat" "$HERE/raw/$1_seed$2/"
 }
 
+if [[ -n "${ONLY:-}" ]]; then
+  for r in $ONLY; do IFS=: read -r p seed strain <<<"$r"; run "$p" "$seed" "$strain"; done
+  exit 0
+fi
 run reference 20261214 25
 run reference 20261216 50
-run dilute 20261215 100
-run dilute 20261217 100
+# four independent dilute runs: its slow density fluctuations make one run's error bar
+# optimistic, so the comparison uses the scatter between runs (../README.md)
+for seed in 20261215 20261217 20261219 20261221; do run dilute "$seed" 100; done
 python3 "$HERE/parse_lammps.py" reference "$HERE"/raw/reference_seed* --strain-min 5
 python3 "$HERE/parse_lammps.py" dilute "$HERE"/raw/dilute_seed* --strain-min 10
 
