@@ -494,15 +494,17 @@ fn chunk_pairs<T: Lane, const D: usize>(c: &mut Chunk<D>, inp: &PairInputs<'_, D
         f: SVector::zeros(),
         t: Spin::zeros(),
     };
+    let images = bx.images();
+    // The free slot lives in a local, not in the batch, so that it stays in a register.
+    let mut q = 0;
     for i in c.rows.clone() {
         let (xi, ri) = (x[i], radius[i]);
         for k in start[i] - c.offset..start[i + 1] - c.offset {
             let j = nbr[k + c.offset];
-            let (del, ny) = bx.min_image(xi - x[j as usize]);
+            let (del, ny) = images.min_image(xi - x[j as usize]);
             let rsq = del.norm_squared();
             let radsum = ri + radius[j as usize];
             let pd = &mut *c.pending;
-            let q = pd.len;
             (pd.i[q], pd.j[q], pd.k[q]) = (i as u32, j, k as u32);
             for a in 0..D {
                 pd.del[a][q] = del[a];
@@ -511,12 +513,15 @@ fn chunk_pairs<T: Lane, const D: usize>(c: &mut Chunk<D>, inp: &PairInputs<'_, D
             (pd.ny[q], pd.rsq[q], pd.radsum[q]) = (ny, rsq, radsum);
             // A pair out of contact loses its spring; a contact gets it back from the law.
             c.hist[k] = SVector::zeros();
-            pd.len += usize::from(rsq < radsum * radsum);
-            if pd.len == BATCH {
+            q += usize::from(rsq < radsum * radsum);
+            if q == BATCH {
+                pd.len = q;
                 flush_pending::<T, D>(c, &mut row, inp, &mut sums);
+                q = 0;
             }
         }
     }
+    c.pending.len = q;
     flush_pending::<T, D>(c, &mut row, inp, &mut sums);
     if !c.rows.is_empty() {
         row.flush(&mut c.f, &mut c.t);

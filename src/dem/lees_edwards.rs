@@ -46,30 +46,20 @@ impl<const D: usize> LeesEdwardsBox<D> {
 
     /// Minimum-image separation x_i − x_j for two particles inside the box, and the y image
     /// index n_y of j (−1, 0, 1) it used: j's image sits at x_j + n_y (δ, L_y, 0).
-    ///
-    /// Without branches (the pair loop calls it for every listed pair, where a branch on the
-    /// image would be mispredicted): each correction is n L with n = round(d / L) ∈ {−1, 0, 1},
-    /// rounded by adding and subtracting 1.5·2⁵², which rounds to the nearest integer in
-    /// plain double arithmetic. n L is exact, so the result is the same, to the bit, as
-    /// subtracting or adding L when |d| > L/2 (pairs within an ulp of L/2 excepted, which are
-    /// never within contact or list range: the list requires L > 2 r_list).
     #[inline(always)]
-    pub fn min_image(&self, mut d: SVector<f64, D>) -> (SVector<f64, D>, f64) {
-        const ROUND: f64 = 6_755_399_441_055_744.0;
-        // a (1/L) rather than a / L: the reciprocals are loop invariants of the pair loop.
-        let image = |a: f64, l: f64| (a * (1.0 / l) + ROUND) - ROUND;
-        let ly = self.l[1];
-        let ny = image(d[1], ly);
-        d[1] -= ny * ly;
-        let lx = self.l[0];
-        d[0] -= ny * self.offset;
-        // |offset| ≤ L_x/2 and both x in [0, L_x): |d_x| < 1.5 L_x, one correction suffices.
-        d[0] -= image(d[0], lx) * lx;
-        for k in 2..D {
-            let lk = self.l[k];
-            d[k] -= image(d[k], lk) * lk;
+    pub fn min_image(&self, d: SVector<f64, D>) -> (SVector<f64, D>, f64) {
+        self.images().min_image(d)
+    }
+
+    /// The box as the pair loop needs it for minimum images, with the reciprocal lengths
+    /// computed once (a local copy the compiler can keep in registers).
+    #[inline(always)]
+    pub fn images(&self) -> Images<D> {
+        Images {
+            l: self.l,
+            inv_l: self.l.map(|l| 1.0 / l),
+            offset: self.offset,
         }
-        (d, ny)
     }
 
     /// Velocity jump carried by the image with y index n_y: n_y γ̇ L_y in x.
@@ -110,6 +100,39 @@ impl<const D: usize> LeesEdwardsBox<D> {
     #[inline(always)]
     pub fn streaming(&self, y: f64) -> f64 {
         self.rate * (y - 0.5 * self.l[1])
+    }
+}
+
+/// Minimum images in a Lees–Edwards box: lengths, their reciprocals and the offset.
+#[derive(Clone, Copy, Debug)]
+pub struct Images<const D: usize> {
+    l: SVector<f64, D>,
+    inv_l: SVector<f64, D>,
+    offset: f64,
+}
+
+impl<const D: usize> Images<D> {
+    /// Minimum-image separation and y image index, as [`LeesEdwardsBox::min_image`].
+    ///
+    /// Without branches (the pair loop calls it for every listed pair, where a branch on the
+    /// image would be mispredicted): each correction is n L with n = round(d / L) ∈ {−1, 0, 1},
+    /// rounded by adding and subtracting 1.5·2⁵², which rounds to the nearest integer in
+    /// plain double arithmetic. n L is exact, so the result is the same, to the bit, as
+    /// subtracting or adding L when |d| > L/2 (pairs within an ulp of L/2 excepted, which are
+    /// never within contact or list range: the list requires L > 2 r_list).
+    #[inline(always)]
+    pub fn min_image(&self, mut d: SVector<f64, D>) -> (SVector<f64, D>, f64) {
+        const ROUND: f64 = 6_755_399_441_055_744.0;
+        let image = |a: f64, k: usize| (a * self.inv_l[k] + ROUND) - ROUND;
+        let ny = image(d[1], 1);
+        d[1] -= ny * self.l[1];
+        d[0] -= ny * self.offset;
+        // |offset| ≤ L_x/2 and both x in [0, L_x): |d_x| < 1.5 L_x, one correction suffices.
+        d[0] -= image(d[0], 0) * self.l[0];
+        for k in 2..D {
+            d[k] -= image(d[k], k) * self.l[k];
+        }
+        (d, ny)
     }
 }
 
