@@ -169,13 +169,15 @@ impl<const D: usize> ShearCell<D> {
                 let first = c * PARTICLES_PER_TASK;
                 for (k, ((v, x), w)) in v.iter_mut().zip(x).zip(w).enumerate() {
                     let i = first + k;
-                    *v += f[i] * (half * inv_mass[i]);
+                    // Locals, stored once: the slices could alias as far as LLVM knows.
+                    let mut vi = *v + f[i] * (half * inv_mass[i]);
                     *w += t[i] * (half * inv_inertia[i]);
-                    *x += *v * dt;
+                    let mut xi = *x + vi * dt;
                     if let Some(s) = dilation {
-                        x[1] *= s;
+                        xi[1] *= s;
                     }
-                    bx.wrap(x, v);
+                    bx.wrap(&mut xi, &mut vi);
+                    (*v, *x) = (vi, xi);
                 }
             });
         self.forces.update_list(&self.p, &self.bx)?;

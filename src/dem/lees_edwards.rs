@@ -103,6 +103,14 @@ impl<const D: usize> LeesEdwardsBox<D> {
     }
 }
 
+/// The integer nearest to `a` (ties to even) for |a| < 2⁵¹, without branches or a libm
+/// call: adding 1.5·2⁵² leaves no bits below the units, subtracting it is exact.
+#[inline(always)]
+pub fn round_nearest(a: f64) -> f64 {
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    (a + ROUND) - ROUND
+}
+
 /// Minimum images in a Lees–Edwards box: lengths, their reciprocals and the offset.
 #[derive(Clone, Copy, Debug)]
 pub struct Images<const D: usize> {
@@ -115,15 +123,13 @@ impl<const D: usize> Images<D> {
     /// Minimum-image separation and y image index, as [`LeesEdwardsBox::min_image`].
     ///
     /// Without branches (the pair loop calls it for every listed pair, where a branch on the
-    /// image would be mispredicted): each correction is n L with n = round(d / L) ∈ {−1, 0, 1},
-    /// rounded by adding and subtracting 1.5·2⁵², which rounds to the nearest integer in
-    /// plain double arithmetic. n L is exact, so the result is the same, to the bit, as
+    /// image would be mispredicted): each correction is n L with n = round(d / L) ∈ {−1, 0, 1}
+    /// ([`round_nearest`]). n L is exact, so the result is the same, to the bit, as
     /// subtracting or adding L when |d| > L/2 (pairs within an ulp of L/2 excepted, which are
     /// never within contact or list range: the list requires L > 2 r_list).
     #[inline(always)]
     pub fn min_image(&self, mut d: SVector<f64, D>) -> (SVector<f64, D>, f64) {
-        const ROUND: f64 = 6_755_399_441_055_744.0;
-        let image = |a: f64, k: usize| (a * self.inv_l[k] + ROUND) - ROUND;
+        let image = |a: f64, k: usize| round_nearest(a * self.inv_l[k]);
         let ny = image(d[1], 1);
         d[1] -= ny * self.l[1];
         d[0] -= ny * self.offset;

@@ -10,7 +10,7 @@
 //! |Δr_ij| ≤ (1 + |ε|)(|u_i| + |u_j|) + (|ε L_y/L_y⁰ − ε⁰| + |L_y/L_y⁰ − 1|) r_list,
 //! u the displacement in σ scaled by the box lengths. Radius growth (packing) adds 2 Δr_max.
 
-use super::lees_edwards::LeesEdwardsBox;
+use super::lees_edwards::{round_nearest, LeesEdwardsBox};
 use nalgebra::SVector;
 
 /// Error building the list.
@@ -49,13 +49,14 @@ pub struct NeighbourList<const D: usize> {
     pub builds: u64,
 }
 
-/// Reduced sheared-cell coordinates of a position.
+/// Reduced sheared-cell coordinates of a position (times the reciprocal lengths, which the
+/// compiler hoists out of the per-particle loops).
 #[inline(always)]
 fn reduced<const D: usize>(x: &SVector<f64, D>, bx: &LeesEdwardsBox<D>) -> SVector<f64, D> {
     let mut s = *x;
-    s[0] = (x[0] - bx.tilt() * (x[1] - 0.5 * bx.l[1])) / bx.l[0];
+    s[0] = (x[0] - bx.tilt() * (x[1] - 0.5 * bx.l[1])) * (1.0 / bx.l[0]);
     for k in 1..D {
-        s[k] = x[k] / bx.l[k];
+        s[k] = x[k] * (1.0 / bx.l[k]);
     }
     s
 }
@@ -89,13 +90,8 @@ impl<const D: usize> NeighbourList<D> {
         for (xi, s0) in x.iter().zip(&self.sigma_ref) {
             let mut d = reduced(xi, bx) - s0;
             for k in 0..D {
-                // Periodic image of a reduced displacement, |d| < 1 before wrapping.
-                if d[k] > 0.5 {
-                    d[k] -= 1.0;
-                } else if d[k] < -0.5 {
-                    d[k] += 1.0;
-                }
-                d[k] *= bx.l[k];
+                // Periodic image of a reduced displacement (|d| < 1 before wrapping).
+                d[k] = (d[k] - round_nearest(d[k])) * bx.l[k];
             }
             umax2 = umax2.max(d.norm_squared());
         }
