@@ -505,12 +505,14 @@ fn chunk_pairs<T: Lane, const D: usize>(c: &mut Chunk<D>, inp: &PairInputs<'_, D
             let rsq = del.norm_squared();
             let radsum = ri + radius[j as usize];
             let pd = &mut *c.pending;
-            (pd.i[q], pd.j[q], pd.k[q]) = (i as u32, j, k as u32);
+            // q < BATCH here; the min tells the compiler, which drops the bounds checks.
+            let s = q.min(BATCH - 1);
+            (pd.i[s], pd.j[s], pd.k[s]) = (i as u32, j, k as u32);
             for a in 0..D {
-                pd.del[a][q] = del[a];
-                pd.s[a][q] = c.hist[k][a];
+                pd.del[a][s] = del[a];
+                pd.s[a][s] = c.hist[k][a];
             }
-            (pd.ny[q], pd.rsq[q], pd.radsum[q]) = (ny, rsq, radsum);
+            (pd.ny[s], pd.rsq[s], pd.radsum[s]) = (ny, rsq, radsum);
             // A pair out of contact loses its spring; a contact gets it back from the law.
             c.hist[k] = SVector::zeros();
             q += usize::from(rsq < radsum * radsum);
