@@ -48,6 +48,11 @@ struct Chunk<const D: usize> {
     t: Vec<Spin>,
     sums: ContactSums,
     pending: Box<Pending<D>>,
+    /// Springs that may be non-zero (index into `hist`, ascending): the contacts of the last
+    /// pass. Only these can need zeroing, so the pass never sweeps the whole history.
+    live: Vec<u32>,
+    /// The contacts of the pass in progress (becomes `live`).
+    touched: Vec<u32>,
 }
 
 /// Contact law, neighbour list and tangential-spring history of all pairs.
@@ -73,6 +78,8 @@ impl<const D: usize> ForceField<D> {
                 t: vec![Spin::zeros(); n],
                 sums: ContactSums::default(),
                 pending: Pending::new(),
+                live: Vec::new(),
+                touched: Vec::new(),
             })
             .collect();
         Self {
@@ -139,6 +146,11 @@ impl<const D: usize> ForceField<D> {
             chunk
                 .hist
                 .extend_from_slice(&hist[start[first]..start[row]]);
+            chunk.live.clear();
+            chunk.live.extend(
+                (0..chunk.hist.len() as u32)
+                    .filter(|&k| chunk.hist[k as usize] != SVector::<f64, D>::zeros()),
+            );
         }
     }
 
@@ -317,7 +329,7 @@ impl<const D: usize> Pending<D> {
     /// Velocities, spins, masses and radii of the pending contacts (the overlap pass stored
     /// only what the test needed).
     #[inline(always)]
-    fn gather(&mut self, inp: &PairInputs<'_, D>) {
+    fn gather(&mut self, inp: &PairInputs<'_, D>, hist: &[SVector<f64, D>]) {
         let PairInputs {
             v,
             w,
@@ -332,8 +344,10 @@ impl<const D: usize> Pending<D> {
             let mut vr = v[i] - v[j];
             vr[0] -= bx.image_velocity(self.ny[q]);
             let wsum = w[i] * ri + w[j] * rj;
+            let spring = hist[self.k[q] as usize];
             for a in 0..D {
                 self.vr[a][q] = vr[a];
+                self.s[a][q] = spring[a];
             }
             for a in 0..3 {
                 self.wsum[a][q] = wsum[a];
@@ -414,13 +428,14 @@ fn flush_pending<T: Lane, const D: usize>(
     if c.pending.len == 0 {
         return;
     }
-    c.pending.gather(inp);
+    c.pending.gather(inp, &c.hist);
     c.pending.evaluate::<T>(&inp.law);
     let Chunk {
         pending,
         hist,
         f: cf,
         t: ct,
+        touched,
         ..
     } = c;
     let pd = &**pending;
@@ -432,6 +447,7 @@ fn flush_pending<T: Lane, const D: usize>(
         }
         let f = SVector::<f64, D>::from_fn(|k, _| pd.f[k][q]);
         hist[pd.k[q] as usize] = SVector::from_fn(|k, _| pd.s[k][q]);
+        touched.push(pd.k[q]);
         row.f += f;
         cf[j] -= f;
         row.t -= Spin::from_fn(|k, _| pd.ti[k][q]);
@@ -448,6 +464,18 @@ fn flush_pending<T: Lane, const D: usize>(
         }
     }
     pending.len = 0;
+}
+
+/// Zero the springs of the pairs that were in contact (`live`) but are no longer (not in
+/// `touched`); both are ascending, so one merge walk finds them.
+fn release_springs<const D: usize>(hist: &mut [SVector<f64, D>], live: &[u32], touched: &[u32]) {
+    let mut t = touched.iter().peekable();
+    for &k in live {
+        while t.next_if(|&&tk| tk < k).is_some() {}
+        if t.peek() != Some(&&k) {
+            hist[k as usize] = SVector::zeros();
+        }
+    }
 }
 
 /// True when the CPU can run [`chunk_pairs_avx2`].
@@ -510,11 +538,8 @@ fn chunk_pairs<T: Lane, const D: usize>(c: &mut Chunk<D>, inp: &PairInputs<'_, D
             (pd.i[s], pd.j[s], pd.k[s]) = (i as u32, j, k as u32);
             for a in 0..D {
                 pd.del[a][s] = del[a];
-                pd.s[a][s] = c.hist[k][a];
             }
             (pd.ny[s], pd.rsq[s], pd.radsum[s]) = (ny, rsq, radsum);
-            // A pair out of contact loses its spring; a contact gets it back from the law.
-            c.hist[k] = SVector::zeros();
             q += usize::from(rsq < radsum * radsum);
             if q == BATCH {
                 pd.len = q;
@@ -528,6 +553,9 @@ fn chunk_pairs<T: Lane, const D: usize>(c: &mut Chunk<D>, inp: &PairInputs<'_, D
     if !c.rows.is_empty() {
         row.flush(&mut c.f, &mut c.t);
     }
+    release_springs(&mut c.hist, &c.live, &c.touched);
+    std::mem::swap(&mut c.live, &mut c.touched);
+    c.touched.clear();
     c.sums = sums;
 }
 
