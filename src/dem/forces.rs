@@ -7,7 +7,7 @@ use super::cell::PARTICLES_PER_TASK;
 use super::contact::{ContactLaw, PairState};
 use super::lanes::{F64s, Lane};
 use super::lees_edwards::LeesEdwardsBox;
-use super::neighbour::{NeighbourError, NeighbourList};
+use super::neighbour::{max_displacements2, BuildReference, NeighbourError, NeighbourList};
 use super::particles::Particles;
 use super::spin::Spin;
 use nalgebra::{SVector, Vector3};
@@ -53,13 +53,29 @@ struct Chunk<const D: usize> {
     live: Vec<u32>,
     /// The contacts of the pass in progress (becomes `live`).
     touched: Vec<u32>,
+    /// The chunk's near pairs (i, j, index into `hist`), in list order.
+    near: Vec<[u32; 3]>,
 }
+
+/// Near skin over list skin. The pair pass tests only the near pairs, those of the Verlet
+/// list within r_i + r_j + near skin, picked from it whenever a particle may have moved far
+/// enough to close that gap (a few steps at the reference point, against ~100 for the list):
+/// the list pairs farther out are not tested in between. On the reference point (list skin
+/// 0.3 d, 2026-12-14) fractions 0.1–0.2 were best and within noise of each other; 0.3 was
+/// 2 % slower.
+const NEAR_SKIN_FRACTION: f64 = 0.1;
 
 /// Contact law, neighbour list and tangential-spring history of all pairs.
 #[derive(Clone, Debug)]
 pub struct ForceField<const D: usize> {
     pub law: ContactLaw,
     pub nlist: NeighbourList<D>,
+    /// Skin of the near pairs (see [`NEAR_SKIN_FRACTION`]); the list is rebuilt when it may
+    /// no longer hold every pair within r_i + r_j + near skin, so that near pairs picked from
+    /// it are complete.
+    near_skin: f64,
+    /// State at the last near-pair selection.
+    near_ref: BuildReference<D>,
     chunks: Vec<Chunk<D>>,
     scratch: Vec<SVector<f64, D>>,
     carried: Vec<SVector<f64, D>>,
@@ -80,11 +96,14 @@ impl<const D: usize> ForceField<D> {
                 pending: Pending::new(),
                 live: Vec::new(),
                 touched: Vec::new(),
+                near: Vec::new(),
             })
             .collect();
         Self {
             law,
             nlist: NeighbourList::new(skin),
+            near_skin: NEAR_SKIN_FRACTION * skin,
+            near_ref: BuildReference::default(),
             chunks,
             scratch: Vec::new(),
             carried: Vec::new(),
@@ -100,26 +119,55 @@ impl<const D: usize> ForceField<D> {
         h
     }
 
-    /// Rebuild the list if the skin may be used up, carrying the history over.
+    /// Rebuild the list if the skin may be used up (less the near skin), carrying the history
+    /// over, and pick the near pairs again when they may be incomplete. Returns whether the
+    /// list was rebuilt.
     pub fn update_list(
         &mut self,
         p: &Particles<D>,
         bx: &LeesEdwardsBox<D>,
     ) -> Result<bool, NeighbourError> {
-        if !self.nlist.needs_rebuild(&p.x, bx, p.max_radius()) {
-            return Ok(false);
+        let rmax = p.max_radius();
+        let (u_list, u_near) = max_displacements2(&p.x, bx, &self.nlist.reference, &self.near_ref);
+        let rebuild = self
+            .nlist
+            .needs_rebuild(u_list, p.len(), bx, rmax, self.near_skin);
+        if rebuild {
+            self.scratch.clear();
+            for c in &self.chunks {
+                self.scratch.extend_from_slice(&c.hist);
+            }
+            self.nlist.build(&p.x, &p.radius, bx)?;
+            let mut carried = std::mem::take(&mut self.carried);
+            self.nlist
+                .carry(&self.scratch, &mut carried, SVector::zeros());
+            self.distribute(&carried);
+            self.carried = carried;
         }
-        self.scratch.clear();
-        for c in &self.chunks {
-            self.scratch.extend_from_slice(&c.hist);
+        if rebuild || self.near_ref.exceeds(u_near, bx, rmax, self.near_skin, 0.0) {
+            self.select_near(p, bx);
         }
-        self.nlist.build(&p.x, &p.radius, bx)?;
-        let mut carried = std::mem::take(&mut self.carried);
-        self.nlist
-            .carry(&self.scratch, &mut carried, SVector::zeros());
-        self.distribute(&carried);
-        self.carried = carried;
-        Ok(true)
+        Ok(rebuild)
+    }
+
+    /// Pick each chunk's near pairs from the list.
+    fn select_near(&mut self, p: &Particles<D>, bx: &LeesEdwardsBox<D>) {
+        let (start, nbr, skin) = (&self.nlist.start, &self.nlist.j, self.near_skin);
+        let (x, radius) = (&p.x, &p.radius);
+        let images = bx.images();
+        self.chunks.par_iter_mut().for_each(|c| {
+            c.near.clear();
+            for i in c.rows.clone() {
+                for (k, &j) in (start[i]..).zip(&nbr[start[i]..start[i + 1]]) {
+                    let j = j as usize;
+                    let cut = radius[i] + radius[j] + skin;
+                    if images.min_image(x[i] - x[j]).0.norm_squared() < cut * cut {
+                        c.near.push([i as u32, j as u32, (k - c.offset) as u32]);
+                    }
+                }
+            }
+        });
+        self.near_ref.record(x, bx, p.max_radius());
     }
 
     /// Install a list and history (checkpoint restart).
@@ -127,8 +175,10 @@ impl<const D: usize> ForceField<D> {
         self.distribute(hist);
     }
 
-    /// Split the rows into chunks of about equal pair counts and hand each its history.
+    /// Split the rows into chunks of about equal pair counts and hand each its history (the
+    /// near pairs are then picked again before the next pass).
     fn distribute(&mut self, hist: &[SVector<f64, D>]) {
+        self.near_ref = BuildReference::default();
         let start = &self.nlist.start;
         let n = start.len() - 1;
         let npairs = self.nlist.j.len();
@@ -164,10 +214,11 @@ impl<const D: usize> ForceField<D> {
         measure: bool,
         kick: Option<f64>,
     ) -> ContactSums {
+        if self.near_ref.sigma.len() != p.len() {
+            self.select_near(p, bx);
+        }
         let inputs = PairInputs {
             law: self.law,
-            start: &self.nlist.start,
-            nbr: &self.nlist.j,
             x: &p.x,
             v: &p.v,
             w: &p.w,
@@ -197,15 +248,17 @@ impl<const D: usize> ForceField<D> {
             .enumerate()
             .for_each(|(c, (((f, t), v), w))| {
                 let first = c * PARTICLES_PER_TASK;
-                let end = first + f.len();
-                let parts = chunks.iter().filter(move |ch| ch.rows.start < end);
+                // Chunk 0 starts at row 0 and so holds every particle; the others hold the
+                // particles from their first row on.
+                let (head, rest) = chunks.split_first().expect("one chunk per thread");
                 for (k, (((f, t), v), w)) in f.iter_mut().zip(t).zip(v).zip(w).enumerate() {
                     let i = first + k;
-                    let mut fs = SVector::<f64, D>::zeros();
-                    let mut ts = Spin::zeros();
-                    for ch in parts.clone().filter(|ch| ch.rows.start <= i) {
-                        fs += ch.f[i];
-                        ts += ch.t[i];
+                    let (mut fs, mut ts) = (head.f[i], head.t[i]);
+                    for ch in rest {
+                        if ch.rows.start <= i {
+                            fs += ch.f[i];
+                            ts += ch.t[i];
+                        }
                     }
                     *f = fs;
                     *t = ts;
@@ -226,8 +279,6 @@ impl<const D: usize> ForceField<D> {
 /// What the pair pass reads: the contact law, the list and the particle arrays.
 struct PairInputs<'a, const D: usize> {
     law: ContactLaw,
-    start: &'a [usize],
-    nbr: &'a [u32],
     x: &'a [SVector<f64, D>],
     v: &'a [SVector<f64, D>],
     w: &'a [Spin],
@@ -500,19 +551,12 @@ fn chunk_pairs_avx2<const D: usize>(c: &mut Chunk<D>, inp: &PairInputs<'_, D>) {
 }
 
 /// Forces, torques and contact sums of the rows of one chunk into its own buffers, in passes
-/// over batches of contacts: overlap test of every listed pair (branch-free: each pair is
+/// over batches of contacts: overlap test of every near pair (branch-free: each pair is
 /// written to the next free slot, which advances only if it overlaps), gather, contact law
 /// (`T` lanes at a time), scatter in list order.
 #[inline(always)]
 fn chunk_pairs<T: Lane, const D: usize>(c: &mut Chunk<D>, inp: &PairInputs<'_, D>) {
-    let PairInputs {
-        start,
-        nbr,
-        x,
-        radius,
-        bx,
-        ..
-    } = *inp;
+    let PairInputs { x, radius, bx, .. } = *inp;
     let lo = c.rows.start;
     c.f[lo..].fill(SVector::zeros());
     c.t[lo..].fill(Spin::zeros());
@@ -525,27 +569,24 @@ fn chunk_pairs<T: Lane, const D: usize>(c: &mut Chunk<D>, inp: &PairInputs<'_, D
     let images = bx.images();
     // The free slot lives in a local, not in the batch, so that it stays in a register.
     let mut q = 0;
-    for i in c.rows.clone() {
-        let (xi, ri) = (x[i], radius[i]);
-        for k in start[i] - c.offset..start[i + 1] - c.offset {
-            let j = nbr[k + c.offset];
-            let (del, ny) = images.min_image(xi - x[j as usize]);
-            let rsq = del.norm_squared();
-            let radsum = ri + radius[j as usize];
-            let pd = &mut *c.pending;
-            // q < BATCH here; the min tells the compiler, which drops the bounds checks.
-            let s = q.min(BATCH - 1);
-            (pd.i[s], pd.j[s], pd.k[s]) = (i as u32, j, k as u32);
-            for a in 0..D {
-                pd.del[a][s] = del[a];
-            }
-            (pd.ny[s], pd.rsq[s], pd.radsum[s]) = (ny, rsq, radsum);
-            q += usize::from(rsq < radsum * radsum);
-            if q == BATCH {
-                pd.len = q;
-                flush_pending::<T, D>(c, &mut row, inp, &mut sums);
-                q = 0;
-            }
+    for n in 0..c.near.len() {
+        let [i, j, k] = c.near[n];
+        let (del, ny) = images.min_image(x[i as usize] - x[j as usize]);
+        let rsq = del.norm_squared();
+        let radsum = radius[i as usize] + radius[j as usize];
+        let pd = &mut *c.pending;
+        // q < BATCH here; the min tells the compiler, which drops the bounds checks.
+        let s = q.min(BATCH - 1);
+        (pd.i[s], pd.j[s], pd.k[s]) = (i, j, k);
+        for a in 0..D {
+            pd.del[a][s] = del[a];
+        }
+        (pd.ny[s], pd.rsq[s], pd.radsum[s]) = (ny, rsq, radsum);
+        q += usize::from(rsq < radsum * radsum);
+        if q == BATCH {
+            pd.len = q;
+            flush_pending::<T, D>(c, &mut row, inp, &mut sums);
+            q = 0;
         }
     }
     c.pending.len = q;
@@ -601,8 +642,6 @@ mod tests {
         ff.update_list(&p, &bx).unwrap();
         let inp = PairInputs {
             law,
-            start: &ff.nlist.start,
-            nbr: &ff.nlist.j,
             x: &p.x,
             v: &p.v,
             w: &p.w,

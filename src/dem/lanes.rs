@@ -105,11 +105,7 @@ pub struct Mask64s<const L: usize>(pub [u64; L]);
 impl<const L: usize> F64s<L> {
     #[inline(always)]
     fn map2(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
-        let mut r = self.0;
-        for l in 0..L {
-            r[l] = f(self.0[l], o.0[l]);
-        }
-        Self(r)
+        Self(std::array::from_fn(|l| f(self.0[l], o.0[l])))
     }
 
     #[inline(always)]
@@ -123,11 +119,13 @@ impl<const L: usize> F64s<L> {
 
     #[inline(always)]
     fn mask(self, o: Self, f: impl Fn(f64, f64) -> bool) -> Mask64s<L> {
-        let mut m = [0u64; L];
-        for l in 0..L {
-            m[l] = if f(self.0[l], o.0[l]) { u64::MAX } else { 0 };
-        }
-        Mask64s(m)
+        Mask64s(std::array::from_fn(|l| {
+            if f(self.0[l], o.0[l]) {
+                u64::MAX
+            } else {
+                0
+            }
+        }))
     }
 }
 
@@ -224,12 +222,10 @@ impl<const L: usize> Lane for F64s<L> {
     }
     #[inline(always)]
     fn select(mask: Mask64s<L>, a: Self, b: Self) -> Self {
-        let mut r = [0.0; L];
-        for l in 0..L {
+        Self(std::array::from_fn(|l| {
             let m = mask.0[l];
-            r[l] = f64::from_bits((a.0[l].to_bits() & m) | (b.0[l].to_bits() & !m));
-        }
-        Self(r)
+            f64::from_bits((a.0[l].to_bits() & m) | (b.0[l].to_bits() & !m))
+        }))
     }
 }
 
@@ -243,7 +239,8 @@ mod tests {
         // select of both outcomes and the masks (values chosen to hit both sides).
         let a = F64s([2.0, 0.5, 1e-300, 3.0]);
         let b = F64s([3.0, 0.5, 7.0, 0.0]);
-        let ops: [(fn(f64, f64) -> f64, fn(F64s<4>, F64s<4>) -> F64s<4>); 4] = [
+        type Op<T> = fn(T, T) -> T;
+        let ops: [(Op<f64>, Op<F64s<4>>); 4] = [
             (|x, y| x + y, |x, y| x + y),
             (|x, y| x - y, |x, y| x - y),
             (|x, y| x * y, |x, y| x * y),

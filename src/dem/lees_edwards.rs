@@ -70,7 +70,18 @@ impl<const D: usize> LeesEdwardsBox<D> {
 
     /// Put a particle that left the box back in, applying the Lees–Edwards shift and velocity
     /// jump when it crossed a y face.
+    #[inline(always)]
     pub fn wrap(&self, x: &mut SVector<f64, D>, v: &mut SVector<f64, D>) {
+        // The common case (still inside) is a few compares; the rest stays out of the
+        // drift loop.
+        if (0..D).any(|k| x[k] < 0.0 || x[k] >= self.l[k]) {
+            self.wrap_outside(x, v);
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn wrap_outside(&self, x: &mut SVector<f64, D>, v: &mut SVector<f64, D>) {
         let ly = self.l[1];
         if x[1] >= ly || x[1] < 0.0 {
             let n = (x[1] / ly).floor();

@@ -38,10 +38,8 @@ pub struct NeighbourList<const D: usize> {
     /// The previous list (kept to carry the tangential history over).
     old_start: Vec<usize>,
     old_j: Vec<u32>,
-    sigma_ref: Vec<SVector<f64, D>>,
-    tilt_ref: f64,
-    ly_ref: f64,
-    rmax_ref: f64,
+    /// The state the list was built at.
+    pub reference: BuildReference<D>,
     cell_start: Vec<usize>,
     cell_particles: Vec<u32>,
     particle_cell: Vec<usize>,
@@ -75,34 +73,18 @@ impl<const D: usize> NeighbourList<D> {
         self.j.len()
     }
 
-    /// True when a pair may have come closer than the list guarantees.
-    pub fn needs_rebuild(&self, x: &[SVector<f64, D>], bx: &LeesEdwardsBox<D>, rmax: f64) -> bool {
-        if self.start.len() != x.len() + 1 {
-            return true;
-        }
-        let eps = bx.tilt();
-        let ly = bx.l[1];
-        // An offset wrap (ε jumps by L_x/L_y) breaks the continuity of σ.
-        if (eps - self.tilt_ref).abs() > 0.25 * bx.l[0] / ly {
-            return true;
-        }
-        let mut umax2: f64 = 0.0;
-        for (xi, s0) in x.iter().zip(&self.sigma_ref) {
-            let mut d = reduced(xi, bx) - s0;
-            for k in 0..D {
-                // Periodic image of a reduced displacement (|d| < 1 before wrapping).
-                d[k] = (d[k] - round_nearest(d[k])) * bx.l[k];
-            }
-            umax2 = umax2.max(d.norm_squared());
-        }
-        let r_list = 2.0 * self.rmax_ref + self.skin;
-        let strain_term = ((eps * ly / self.ly_ref - self.tilt_ref).abs()
-            + (ly / self.ly_ref - 1.0).abs())
-            * r_list;
-        let bound = 2.0 * (1.0 + eps.abs()) * umax2.sqrt()
-            + strain_term
-            + 2.0 * (rmax - self.rmax_ref).max(0.0);
-        bound > self.skin
+    /// True when a pair may have come closer than the list guarantees, less `margin`: the
+    /// list then no longer holds every pair within r_i + r_j + margin. `umax2` is this list's
+    /// entry of [`max_displacements2`].
+    pub fn needs_rebuild(
+        &self,
+        umax2: f64,
+        n: usize,
+        bx: &LeesEdwardsBox<D>,
+        rmax: f64,
+        margin: f64,
+    ) -> bool {
+        self.start.len() != n + 1 || self.reference.exceeds(umax2, bx, rmax, self.skin, margin)
     }
 
     /// Build the list for positions `x` (inside the box) and radii.
@@ -214,11 +196,7 @@ impl<const D: usize> NeighbourList<D> {
             self.start.push(self.j.len());
         }
 
-        self.sigma_ref.clear();
-        self.sigma_ref.extend(x.iter().map(|xi| reduced(xi, bx)));
-        self.tilt_ref = bx.tilt();
-        self.ly_ref = bx.l[1];
-        self.rmax_ref = rmax;
+        self.reference.record(x, bx, rmax);
         self.builds += 1;
         Ok(())
     }
@@ -250,10 +228,10 @@ impl<const D: usize> NeighbourList<D> {
         ListState {
             start: self.start.clone(),
             j: self.j.clone(),
-            sigma_ref: self.sigma_ref.clone(),
-            tilt_ref: self.tilt_ref,
-            ly_ref: self.ly_ref,
-            rmax_ref: self.rmax_ref,
+            sigma_ref: self.reference.sigma.clone(),
+            tilt_ref: self.reference.tilt,
+            ly_ref: self.reference.ly,
+            rmax_ref: self.reference.rmax,
             builds: self.builds,
         }
     }
@@ -264,12 +242,110 @@ impl<const D: usize> NeighbourList<D> {
         self.j = s.j;
         self.old_start.clear();
         self.old_j.clear();
-        self.sigma_ref = s.sigma_ref;
-        self.tilt_ref = s.tilt_ref;
-        self.ly_ref = s.ly_ref;
-        self.rmax_ref = s.rmax_ref;
+        self.reference = BuildReference {
+            sigma: s.sigma_ref,
+            tilt: s.tilt_ref,
+            ly: s.ly_ref,
+            rmax: s.rmax_ref,
+        };
         self.builds = s.builds;
     }
+}
+
+/// The state a pair list was built at, for the test of whether it still holds: reduced
+/// positions, tilt, box height and largest radius.
+#[derive(Clone, Debug, Default)]
+pub struct BuildReference<const D: usize> {
+    pub sigma: Vec<SVector<f64, D>>,
+    pub tilt: f64,
+    pub ly: f64,
+    pub rmax: f64,
+}
+
+impl<const D: usize> BuildReference<D> {
+    /// Record the current state.
+    pub fn record(&mut self, x: &[SVector<f64, D>], bx: &LeesEdwardsBox<D>, rmax: f64) {
+        self.sigma.clear();
+        self.sigma.extend(x.iter().map(|xi| reduced(xi, bx)));
+        self.tilt = bx.tilt();
+        self.ly = bx.l[1];
+        self.rmax = rmax;
+    }
+
+    /// True when a list built here with `skin` may miss a pair closer than r_i + r_j + margin:
+    /// the bound of the module note on the change of any pair distance (`umax2` = max |u|²)
+    /// exceeds skin − margin. Also true when nothing was recorded, or the offset wrapped.
+    pub fn exceeds(
+        &self,
+        umax2: f64,
+        bx: &LeesEdwardsBox<D>,
+        rmax: f64,
+        skin: f64,
+        margin: f64,
+    ) -> bool {
+        if self.sigma.is_empty() {
+            return true;
+        }
+        let eps = bx.tilt();
+        let ly = bx.l[1];
+        // An offset wrap (ε jumps by L_x/L_y) breaks the continuity of σ.
+        if (eps - self.tilt).abs() > 0.25 * bx.l[0] / ly {
+            return true;
+        }
+        let r_list = 2.0 * self.rmax + skin;
+        let strain_term =
+            ((eps * ly / self.ly - self.tilt).abs() + (ly / self.ly - 1.0).abs()) * r_list;
+        let bound = 2.0 * (1.0 + eps.abs()) * umax2.sqrt()
+            + strain_term
+            + 2.0 * (rmax - self.rmax).max(0.0);
+        bound > skin - margin
+    }
+}
+
+/// Largest |u|² (displacement since the reference, module note) over the particles, for two
+/// references in one pass; infinite for a reference with nothing recorded.
+pub fn max_displacements2<const D: usize>(
+    x: &[SVector<f64, D>],
+    bx: &LeesEdwardsBox<D>,
+    a: &BuildReference<D>,
+    b: &BuildReference<D>,
+) -> (f64, f64) {
+    let n = x.len();
+    let (a_ok, b_ok) = (a.sigma.len() == n, b.sigma.len() == n);
+    let unused = [SVector::<f64, D>::zeros()];
+    // A missing reference is replaced by one particle that is never read (its max is ∞).
+    let (sa, sb) = (
+        if a_ok { &a.sigma[..] } else { &unused[..] },
+        if b_ok { &b.sigma[..] } else { &unused[..] },
+    );
+    let u2 = |s: &SVector<f64, D>, s0: &SVector<f64, D>| {
+        let mut d = s - s0;
+        for k in 0..D {
+            // Periodic image of a reduced displacement (|d| < 1 before wrapping).
+            d[k] = (d[k] - round_nearest(d[k])) * bx.l[k];
+        }
+        d.norm_squared()
+    };
+    let (mut ua, mut ub) = (0.0f64, 0.0f64);
+    if a_ok && b_ok {
+        for ((xi, s0a), s0b) in x.iter().zip(sa).zip(sb) {
+            let s = reduced(xi, bx);
+            ua = ua.max(u2(&s, s0a));
+            ub = ub.max(u2(&s, s0b));
+        }
+    } else if a_ok || b_ok {
+        let s0 = if a_ok { sa } else { sb };
+        let u = x
+            .iter()
+            .zip(s0)
+            .map(|(xi, s0)| u2(&reduced(xi, bx), s0))
+            .fold(0.0, f64::max);
+        (ua, ub) = (u, u);
+    }
+    (
+        if a_ok { ua } else { f64::INFINITY },
+        if b_ok { ub } else { f64::INFINITY },
+    )
 }
 
 /// Everything a restart needs to continue with the same list and the same rebuild times.
