@@ -7,6 +7,9 @@ use super::lees_edwards::LeesEdwardsBox;
 use super::neighbour::NeighbourError;
 use super::particles::Particles;
 use super::spin::assert_dimension;
+use super::lanes::{wide_call, wide_variant};
+use super::spin::Spin;
+use nalgebra::SVector;
 use rayon::prelude::*;
 
 /// How the box is sheared.
@@ -165,20 +168,18 @@ impl<const D: usize> ShearCell<D> {
             .zip(p.w.par_chunks_mut(PARTICLES_PER_TASK))
             .enumerate()
             .for_each(|(c, ((v, x), w))| {
-                // A plain loop per task (not a closure call per particle), so it inlines.
-                let first = c * PARTICLES_PER_TASK;
-                for (k, ((v, x), w)) in v.iter_mut().zip(x).zip(w).enumerate() {
-                    let i = first + k;
-                    // Locals, stored once: the slices could alias as far as LLVM knows.
-                    let mut vi = *v + f[i] * (half * inv_mass[i]);
-                    *w += t[i] * (half * inv_inertia[i]);
-                    let mut xi = *x + vi * dt;
-                    if let Some(s) = dilation {
-                        xi[1] *= s;
-                    }
-                    bx.wrap(&mut xi, &mut vi);
-                    (*v, *x) = (vi, xi);
-                }
+                let r = c * PARTICLES_PER_TASK..c * PARTICLES_PER_TASK + v.len();
+                let step = KickDrift {
+                    f: &f[r.clone()],
+                    t: &t[r.clone()],
+                    inv_mass: &inv_mass[r.clone()],
+                    inv_inertia: &inv_inertia[r],
+                    bx,
+                    half,
+                    dt,
+                    dilation,
+                };
+                wide_call!(kick_drift_wide, kick_drift, v, x, w, &step);
             });
         self.forces.update_list(&self.p, &self.bx)?;
         let measure = measure || self.servo.is_some();
@@ -191,6 +192,48 @@ impl<const D: usize> ShearCell<D> {
         Ok(())
     }
 }
+
+/// The read-only inputs of [`kick_drift`].
+struct KickDrift<'a, const D: usize> {
+    f: &'a [SVector<f64, D>],
+    t: &'a [Spin],
+    inv_mass: &'a [f64],
+    inv_inertia: &'a [f64],
+    bx: &'a LeesEdwardsBox<D>,
+    half: f64,
+    dt: f64,
+    dilation: Option<f64>,
+}
+
+/// Opening half kick, drift and Lees–Edwards re-imaging of one task's particles.
+#[inline(always)]
+fn kick_drift<const D: usize>(
+    v: &mut [SVector<f64, D>],
+    x: &mut [SVector<f64, D>],
+    w: &mut [Spin],
+    s: &KickDrift<'_, D>,
+) {
+    for (i, ((v, x), w)) in v.iter_mut().zip(x).zip(w).enumerate() {
+        // Locals, stored once: the slices could alias as far as LLVM knows.
+        let mut vi = *v + s.f[i] * (s.half * s.inv_mass[i]);
+        *w += s.t[i] * (s.half * s.inv_inertia[i]);
+        let mut xi = *x + vi * s.dt;
+        if let Some(g) = s.dilation {
+            xi[1] *= g;
+        }
+        s.bx.wrap(&mut xi, &mut vi);
+        (*v, *x) = (vi, xi);
+    }
+}
+
+wide_variant!(
+    fn kick_drift_wide<const D: usize>(
+        v: &mut [SVector<f64, D>],
+        x: &mut [SVector<f64, D>],
+        w: &mut [Spin],
+        s: &KickDrift<'_, D>,
+    ) = kick_drift
+);
 
 /// Smallest number of particles per rayon task in the O(N) loops: below this the task
 /// overhead exceeds the work.

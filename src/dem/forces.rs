@@ -5,7 +5,7 @@
 
 use super::cell::PARTICLES_PER_TASK;
 use super::contact::{ContactLaw, PairState};
-use super::lanes::{F64s, Lane};
+use super::lanes::{wide_call, wide_variant, F64s, Lane};
 use super::lees_edwards::LeesEdwardsBox;
 use super::neighbour::{max_displacements2, BuildReference, NeighbourError, NeighbourList};
 use super::particles::Particles;
@@ -247,26 +247,15 @@ impl<const D: usize> ForceField<D> {
             .zip(p.w.par_chunks_mut(PARTICLES_PER_TASK))
             .enumerate()
             .for_each(|(c, (((f, t), v), w))| {
-                let first = c * PARTICLES_PER_TASK;
-                // Chunk 0 starts at row 0 and so holds every particle; the others hold the
-                // particles from their first row on.
-                let (head, rest) = chunks.split_first().expect("one chunk per thread");
-                for (k, (((f, t), v), w)) in f.iter_mut().zip(t).zip(v).zip(w).enumerate() {
-                    let i = first + k;
-                    let (mut fs, mut ts) = (head.f[i], head.t[i]);
-                    for ch in rest {
-                        if ch.rows.start <= i {
-                            fs += ch.f[i];
-                            ts += ch.t[i];
-                        }
-                    }
-                    *f = fs;
-                    *t = ts;
-                    if let Some(h) = kick {
-                        *v += fs * (h * inv_mass[i]);
-                        *w += ts * (h * inv_inertia[i]);
-                    }
-                }
+                let r = c * PARTICLES_PER_TASK..c * PARTICLES_PER_TASK + f.len();
+                let task = SumKick {
+                    first: r.start,
+                    chunks,
+                    inv_mass: &inv_mass[r.clone()],
+                    inv_inertia: &inv_inertia[r],
+                    kick,
+                };
+                wide_call!(sum_kick_wide, sum_kick, f, t, v, w, &task);
             });
         let mut total = ContactSums::default();
         for c in chunks {
@@ -275,6 +264,56 @@ impl<const D: usize> ForceField<D> {
         total
     }
 }
+
+/// The read-only inputs of [`sum_kick`] for one task of particles from `first` on.
+struct SumKick<'a, const D: usize> {
+    first: usize,
+    chunks: &'a [Chunk<D>],
+    inv_mass: &'a [f64],
+    inv_inertia: &'a [f64],
+    kick: Option<f64>,
+}
+
+/// Sum the chunks' forces and torques of one task's particles, and apply the closing half
+/// kick.
+#[inline(always)]
+fn sum_kick<const D: usize>(
+    f: &mut [SVector<f64, D>],
+    t: &mut [Spin],
+    v: &mut [SVector<f64, D>],
+    w: &mut [Spin],
+    s: &SumKick<'_, D>,
+) {
+    // Chunk 0 starts at row 0 and so holds every particle; the others hold the particles
+    // from their first row on.
+    let (head, rest) = s.chunks.split_first().expect("one chunk per thread");
+    for (k, (((f, t), v), w)) in f.iter_mut().zip(t).zip(v).zip(w).enumerate() {
+        let i = s.first + k;
+        let (mut fs, mut ts) = (head.f[i], head.t[i]);
+        for ch in rest {
+            if ch.rows.start <= i {
+                fs += ch.f[i];
+                ts += ch.t[i];
+            }
+        }
+        *f = fs;
+        *t = ts;
+        if let Some(h) = s.kick {
+            *v += fs * (h * s.inv_mass[k]);
+            *w += ts * (h * s.inv_inertia[k]);
+        }
+    }
+}
+
+wide_variant!(
+    fn sum_kick_wide<const D: usize>(
+        f: &mut [SVector<f64, D>],
+        t: &mut [Spin],
+        v: &mut [SVector<f64, D>],
+        w: &mut [Spin],
+        s: &SumKick<'_, D>,
+    ) = sum_kick
+);
 
 /// What the pair pass reads: the contact law, the list and the particle arrays.
 struct PairInputs<'a, const D: usize> {

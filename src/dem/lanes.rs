@@ -15,6 +15,51 @@ use std::ops::{
     Add, AddAssign, BitAnd, BitOr, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign,
 };
 
+/// True when the CPU has AVX2 and FMA (std caches the check).
+pub fn wide_vectors() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Define `$wide`: the function `$f` (generic over the dimension only) compiled for AVX2 and
+/// FMA, which the default x86-64 target (SSE2) lacks; [`wide_call!`] calls whichever the CPU
+/// runs. `$f` must be `#[inline(always)]`, so that its body is compiled inside `$wide` (a
+/// closure would not be inlined there). Rust never contracts a multiply and an add into an
+/// FMA on its own, so both give the same bits.
+macro_rules! wide_variant {
+    (fn $wide:ident<const $d:ident: usize>($($a:ident: $t:ty),* $(,)?) $(-> $r:ty)? = $f:ident) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        fn $wide<const $d: usize>($($a: $t),*) $(-> $r)? {
+            $f::<$d>($($a),*)
+        }
+    };
+}
+pub(crate) use wide_variant;
+
+/// `$wide(args)` when the CPU has AVX2 and FMA, else `$f(args)` (see [`wide_variant!`]).
+macro_rules! wide_call {
+    ($wide:ident, $f:ident, $($a:expr),* $(,)?) => {{
+        #[cfg(target_arch = "x86_64")]
+        let r = if $crate::dem::lanes::wide_vectors() {
+            // SAFETY: `wide_vectors` checked at run time that the CPU has AVX2 and FMA.
+            unsafe { $wide($($a),*) }
+        } else {
+            $f($($a),*)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let r = $f($($a),*);
+        r
+    }};
+}
+pub(crate) use wide_call;
+
 /// A number type the contact law can run on: one contact (`f64`) or several ([`F64s`]).
 pub trait Lane:
     nalgebra::Scalar

@@ -10,6 +10,7 @@
 //! |Δr_ij| ≤ (1 + |ε|)(|u_i| + |u_j|) + (|ε L_y/L_y⁰ − ε⁰| + |L_y/L_y⁰ − 1|) r_list,
 //! u the displacement in σ scaled by the box lengths. Radius growth (packing) adds 2 Δr_max.
 
+use super::lanes::{wide_call, wide_variant};
 use super::lees_edwards::{round_nearest, LeesEdwardsBox};
 use nalgebra::SVector;
 
@@ -305,6 +306,25 @@ impl<const D: usize> BuildReference<D> {
 /// Largest |u|² (displacement since the reference, module note) over the particles, for two
 /// references in one pass; infinite for a reference with nothing recorded.
 pub fn max_displacements2<const D: usize>(
+    x: &[SVector<f64, D>],
+    bx: &LeesEdwardsBox<D>,
+    a: &BuildReference<D>,
+    b: &BuildReference<D>,
+) -> (f64, f64) {
+    wide_call!(displacements_wide, displacements, x, bx, a, b)
+}
+
+wide_variant!(
+    fn displacements_wide<const D: usize>(
+        x: &[SVector<f64, D>],
+        bx: &LeesEdwardsBox<D>,
+        a: &BuildReference<D>,
+        b: &BuildReference<D>,
+    ) -> (f64, f64) = displacements
+);
+
+#[inline(always)]
+fn displacements<const D: usize>(
     x: &[SVector<f64, D>],
     bx: &LeesEdwardsBox<D>,
     a: &BuildReference<D>,
