@@ -3,11 +3,11 @@
 //! half-step velocities).
 
 use super::forces::{ContactSums, ForceField};
+use super::lanes::{wide_call, wide_variant};
 use super::lees_edwards::LeesEdwardsBox;
 use super::neighbour::NeighbourError;
 use super::particles::Particles;
 use super::spin::assert_dimension;
-use super::lanes::{wide_call, wide_variant};
 use super::spin::Spin;
 use nalgebra::SVector;
 use rayon::prelude::*;

@@ -5,7 +5,7 @@
 
 use super::cell::PARTICLES_PER_TASK;
 use super::contact::{ContactLaw, PairState};
-use super::lanes::{wide_call, wide_variant, F64s, Lane};
+use super::lanes::{wide_call, wide_variant, wide_vectors, F64s, Lane};
 use super::lees_edwards::LeesEdwardsBox;
 use super::neighbour::{max_displacements2, BuildReference, NeighbourError, NeighbourList};
 use super::particles::Particles;
@@ -239,7 +239,12 @@ impl<const D: usize> ForceField<D> {
                 chunk_pairs::<Wide, D>(c, &inputs)
             }
         });
-        let chunks = &self.chunks;
+        // Chunk 0 starts at row 0 and so holds a term for every particle: its buffers become
+        // the particle forces (a swap, not a copy; the pair pass clears them before reuse) and
+        // the other chunks are added to them.
+        std::mem::swap(&mut p.f, &mut self.chunks[0].f);
+        std::mem::swap(&mut p.t, &mut self.chunks[0].t);
+        let chunks = &self.chunks[1..];
         let (inv_mass, inv_inertia) = (&p.inv_mass, &p.inv_inertia);
         p.f.par_chunks_mut(PARTICLES_PER_TASK)
             .zip(p.t.par_chunks_mut(PARTICLES_PER_TASK))
@@ -258,7 +263,7 @@ impl<const D: usize> ForceField<D> {
                 wide_call!(sum_kick_wide, sum_kick, f, t, v, w, &task);
             });
         let mut total = ContactSums::default();
-        for c in chunks {
+        for c in &self.chunks {
             total.add(&c.sums);
         }
         total
@@ -268,14 +273,15 @@ impl<const D: usize> ForceField<D> {
 /// The read-only inputs of [`sum_kick`] for one task of particles from `first` on.
 struct SumKick<'a, const D: usize> {
     first: usize,
+    /// The chunks after the first (whose terms are already in the forces).
     chunks: &'a [Chunk<D>],
     inv_mass: &'a [f64],
     inv_inertia: &'a [f64],
     kick: Option<f64>,
 }
 
-/// Sum the chunks' forces and torques of one task's particles, and apply the closing half
-/// kick.
+/// Add the other chunks' forces and torques of one task's particles to the first chunk's,
+/// and apply the closing half kick.
 #[inline(always)]
 fn sum_kick<const D: usize>(
     f: &mut [SVector<f64, D>],
@@ -284,20 +290,16 @@ fn sum_kick<const D: usize>(
     w: &mut [Spin],
     s: &SumKick<'_, D>,
 ) {
-    // Chunk 0 starts at row 0 and so holds every particle; the others hold the particles
-    // from their first row on.
-    let (head, rest) = s.chunks.split_first().expect("one chunk per thread");
     for (k, (((f, t), v), w)) in f.iter_mut().zip(t).zip(v).zip(w).enumerate() {
         let i = s.first + k;
-        let (mut fs, mut ts) = (head.f[i], head.t[i]);
-        for ch in rest {
+        // The chunks after the first hold the particles from their first row on.
+        for ch in s.chunks {
             if ch.rows.start <= i {
-                fs += ch.f[i];
-                ts += ch.t[i];
+                *f += ch.f[i];
+                *t += ch.t[i];
             }
         }
-        *f = fs;
-        *t = ts;
+        let (fs, ts) = (*f, *t);
         if let Some(h) = s.kick {
             *v += fs * (h * s.inv_mass[k]);
             *w += ts * (h * s.inv_inertia[k]);
@@ -565,18 +567,6 @@ fn release_springs<const D: usize>(hist: &mut [SVector<f64, D>], live: &[u32], t
         if t.peek() != Some(&&k) {
             hist[k as usize] = SVector::zeros();
         }
-    }
-}
-
-/// True when the CPU can run [`chunk_pairs_avx2`].
-fn wide_vectors() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
     }
 }
 
