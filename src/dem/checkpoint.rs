@@ -5,7 +5,7 @@
 
 use super::cell::ShearCell;
 use super::measure::{PairHistogram, Sample};
-use super::neighbour::ListState;
+use super::neighbour::{BuildReference, ListState};
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -37,6 +37,16 @@ pub struct Checkpoint {
     pub ly_ref: f64,
     pub rmax_ref: f64,
     pub builds: u64,
+    /// Reference of the near-pair selection (forces.rs), so that a restart checks the list at
+    /// the same steps; older checkpoints lack it and select at the first step.
+    #[serde(default)]
+    pub near_sigma: Vec<f64>,
+    #[serde(default)]
+    pub near_tilt: f64,
+    #[serde(default)]
+    pub near_ly: f64,
+    #[serde(default)]
+    pub near_rmax: f64,
     pub history: Vec<f64>,
     pub samples: Vec<Sample>,
     pub gr: PairHistogram,
@@ -74,6 +84,7 @@ impl Checkpoint {
         timing: Timing,
     ) -> Self {
         let nl = cell.forces.nlist.state();
+        let near = cell.forces.near_reference();
         Self {
             case,
             dimension: D,
@@ -98,6 +109,10 @@ impl Checkpoint {
             ly_ref: nl.ly_ref,
             rmax_ref: nl.rmax_ref,
             builds: nl.builds,
+            near_sigma: flat(&near.sigma),
+            near_tilt: near.tilt,
+            near_ly: near.ly,
+            near_rmax: near.rmax,
             history: flat(&cell.forces.history()),
             samples: samples.to_vec(),
             gr: gr.clone(),
@@ -132,6 +147,13 @@ impl Checkpoint {
             builds: self.builds,
         });
         cell.forces.restore_history(&unflat::<D>(&self.history));
+        let near = BuildReference {
+            sigma: unflat(&self.near_sigma),
+            tilt: self.near_tilt,
+            ly: self.near_ly,
+            rmax: self.near_rmax,
+        };
+        cell.forces.restore_near(&cell.p, &cell.bx, near);
     }
 
     /// Write atomically (temporary file, then rename).

@@ -7,7 +7,7 @@ use super::cell::PARTICLES_PER_TASK;
 use super::contact::{ContactLaw, PairState};
 use super::lanes::{wide_call, wide_variant, wide_vectors, F64s, Lane};
 use super::lees_edwards::LeesEdwardsBox;
-use super::neighbour::{max_displacements2, BuildReference, NeighbourError, NeighbourList};
+use super::neighbour::{max_displacement2, BuildReference, NeighbourError, NeighbourList};
 use super::particles::Particles;
 use super::spin::Spin;
 use nalgebra::{SVector, Vector3};
@@ -119,16 +119,21 @@ impl<const D: usize> ForceField<D> {
         h
     }
 
-    /// Rebuild the list if the skin may be used up (less the near skin), carrying the history
-    /// over, and pick the near pairs again when they may be incomplete. Returns whether the
-    /// list was rebuilt.
+    /// Pick the near pairs again when they may be incomplete, first rebuilding the list (and
+    /// carrying the history over) if it may no longer hold every pair within the near skin.
+    /// Returns whether the list was rebuilt. The list is checked only when the near pairs are
+    /// picked, the only time it is read.
     pub fn update_list(
         &mut self,
         p: &Particles<D>,
         bx: &LeesEdwardsBox<D>,
     ) -> Result<bool, NeighbourError> {
         let rmax = p.max_radius();
-        let (u_list, u_near) = max_displacements2(&p.x, bx, &self.nlist.reference, &self.near_ref);
+        let u_near = max_displacement2(&p.x, bx, &self.near_ref);
+        if !self.near_ref.exceeds(u_near, bx, rmax, self.near_skin, 0.0) {
+            return Ok(false);
+        }
+        let u_list = max_displacement2(&p.x, bx, &self.nlist.reference);
         let rebuild = self
             .nlist
             .needs_rebuild(u_list, p.len(), bx, rmax, self.near_skin);
@@ -144,15 +149,33 @@ impl<const D: usize> ForceField<D> {
             self.distribute(&carried);
             self.carried = carried;
         }
-        if rebuild || self.near_ref.exceeds(u_near, bx, rmax, self.near_skin, 0.0) {
-            self.select_near(p, bx);
-        }
+        self.select_near(p, bx, self.near_skin);
+        self.near_ref.record(&p.x, bx, rmax);
         Ok(rebuild)
     }
 
-    /// Pick each chunk's near pairs from the list.
-    fn select_near(&mut self, p: &Particles<D>, bx: &LeesEdwardsBox<D>) {
-        let (start, nbr, skin) = (&self.nlist.start, &self.nlist.j, self.near_skin);
+    /// The state at the last near-pair selection (for checkpoints).
+    pub fn near_reference(&self) -> &BuildReference<D> {
+        &self.near_ref
+    }
+
+    /// Continue from a checkpoint's near-pair reference, so that the near pairs, and with them
+    /// the list, are checked at the same steps as in the uninterrupted run (the list
+    /// rebuilds fix the split into chunks, and so the bits of a threaded run). The pairs are
+    /// picked now within twice the near skin: a pair that comes into contact before the next
+    /// selection moved by at most one near skin since the reference, as did the particles
+    /// until now, so it is within two now.
+    pub fn restore_near(&mut self, p: &Particles<D>, bx: &LeesEdwardsBox<D>, r: BuildReference<D>) {
+        if r.sigma.len() != p.len() {
+            return;
+        }
+        self.select_near(p, bx, 2.0 * self.near_skin);
+        self.near_ref = r;
+    }
+
+    /// Pick each chunk's near pairs (within `skin`) from the list.
+    fn select_near(&mut self, p: &Particles<D>, bx: &LeesEdwardsBox<D>, skin: f64) {
+        let (start, nbr) = (&self.nlist.start, &self.nlist.j);
         let (x, radius) = (&p.x, &p.radius);
         let images = bx.images();
         self.chunks.par_iter_mut().for_each(|c| {
@@ -167,7 +190,6 @@ impl<const D: usize> ForceField<D> {
                 }
             }
         });
-        self.near_ref.record(x, bx, p.max_radius());
     }
 
     /// Install a list and history (checkpoint restart).
@@ -215,7 +237,8 @@ impl<const D: usize> ForceField<D> {
         kick: Option<f64>,
     ) -> ContactSums {
         if self.near_ref.sigma.len() != p.len() {
-            self.select_near(p, bx);
+            self.select_near(p, bx, self.near_skin);
+            self.near_ref.record(&p.x, bx, p.max_radius());
         }
         let inputs = PairInputs {
             law: self.law,

@@ -75,8 +75,8 @@ impl<const D: usize> NeighbourList<D> {
     }
 
     /// True when a pair may have come closer than the list guarantees, less `margin`: the
-    /// list then no longer holds every pair within r_i + r_j + margin. `umax2` is this list's
-    /// entry of [`max_displacements2`].
+    /// list then no longer holds every pair within r_i + r_j + margin. `umax2` is
+    /// [`max_displacement2`] of its reference.
     pub fn needs_rebuild(
         &self,
         umax2: f64,
@@ -303,69 +303,43 @@ impl<const D: usize> BuildReference<D> {
     }
 }
 
-/// Largest |u|² (displacement since the reference, module note) over the particles, for two
-/// references in one pass; infinite for a reference with nothing recorded.
-pub fn max_displacements2<const D: usize>(
+/// Largest |u|² (displacement since the reference, module note) over the particles; infinite
+/// for a reference with nothing recorded.
+pub fn max_displacement2<const D: usize>(
     x: &[SVector<f64, D>],
     bx: &LeesEdwardsBox<D>,
-    a: &BuildReference<D>,
-    b: &BuildReference<D>,
-) -> (f64, f64) {
-    wide_call!(displacements_wide, displacements, x, bx, a, b)
+    r: &BuildReference<D>,
+) -> f64 {
+    if r.sigma.len() != x.len() {
+        return f64::INFINITY;
+    }
+    wide_call!(displacement_wide, displacement, x, bx, r)
 }
 
 wide_variant!(
-    fn displacements_wide<const D: usize>(
+    fn displacement_wide<const D: usize>(
         x: &[SVector<f64, D>],
         bx: &LeesEdwardsBox<D>,
-        a: &BuildReference<D>,
-        b: &BuildReference<D>,
-    ) -> (f64, f64) = displacements
+        r: &BuildReference<D>,
+    ) -> f64 = displacement
 );
 
 #[inline(always)]
-fn displacements<const D: usize>(
+fn displacement<const D: usize>(
     x: &[SVector<f64, D>],
     bx: &LeesEdwardsBox<D>,
-    a: &BuildReference<D>,
-    b: &BuildReference<D>,
-) -> (f64, f64) {
-    let n = x.len();
-    let (a_ok, b_ok) = (a.sigma.len() == n, b.sigma.len() == n);
-    let unused = [SVector::<f64, D>::zeros()];
-    // A missing reference is replaced by one particle that is never read (its max is ∞).
-    let (sa, sb) = (
-        if a_ok { &a.sigma[..] } else { &unused[..] },
-        if b_ok { &b.sigma[..] } else { &unused[..] },
-    );
-    let u2 = |s: &SVector<f64, D>, s0: &SVector<f64, D>| {
-        let mut d = s - s0;
+    r: &BuildReference<D>,
+) -> f64 {
+    let mut umax2: f64 = 0.0;
+    for (xi, s0) in x.iter().zip(&r.sigma) {
+        let mut d = reduced(xi, bx) - s0;
         for k in 0..D {
             // Periodic image of a reduced displacement (|d| < 1 before wrapping).
             d[k] = (d[k] - round_nearest(d[k])) * bx.l[k];
         }
-        d.norm_squared()
-    };
-    let (mut ua, mut ub) = (0.0f64, 0.0f64);
-    if a_ok && b_ok {
-        for ((xi, s0a), s0b) in x.iter().zip(sa).zip(sb) {
-            let s = reduced(xi, bx);
-            ua = ua.max(u2(&s, s0a));
-            ub = ub.max(u2(&s, s0b));
-        }
-    } else if a_ok || b_ok {
-        let s0 = if a_ok { sa } else { sb };
-        let u = x
-            .iter()
-            .zip(s0)
-            .map(|(xi, s0)| u2(&reduced(xi, bx), s0))
-            .fold(0.0, f64::max);
-        (ua, ub) = (u, u);
+        umax2 = umax2.max(d.norm_squared());
     }
-    (
-        if a_ok { ua } else { f64::INFINITY },
-        if b_ok { ub } else { f64::INFINITY },
-    )
+    umax2
 }
 
 /// Everything a restart needs to continue with the same list and the same rebuild times.
