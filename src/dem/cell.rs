@@ -51,6 +51,9 @@ pub struct ShearCell<const D: usize> {
     pub strain: f64,
     /// Contact sums of the last force evaluation that measured them.
     pub sums: ContactSums,
+    /// The closing half kick of the last step is still to be applied to v and ω (see
+    /// [`ShearCell::advance_deferred`]).
+    kick_pending: bool,
 }
 
 impl<const D: usize> ShearCell<D> {
@@ -91,6 +94,7 @@ impl<const D: usize> ShearCell<D> {
             step: 0,
             strain: 0.0,
             sums: ContactSums::default(),
+            kick_pending: false,
         }
     }
 
@@ -147,9 +151,21 @@ impl<const D: usize> ShearCell<D> {
 
     /// One velocity-Verlet step; with `measure`, the contact sums are filled.
     pub fn advance(&mut self, measure: bool) -> Result<(), StepError> {
+        self.advance_deferred(measure)?;
+        self.synchronize();
+        Ok(())
+    }
+
+    /// [`ShearCell::advance`], but unless measuring (or under the servo, which needs the
+    /// pressure) the closing half kick v += (dt/2) f/m, ω += (dt/2) T/I is left pending and
+    /// applied by the next step in its opening pass, one pass over the particles instead of
+    /// two; the arithmetic, and so every bit, is the same. Velocities and spins are then at
+    /// the half step: call [`ShearCell::synchronize`] before reading them.
+    pub fn advance_deferred(&mut self, measure: bool) -> Result<(), StepError> {
         let dt = self.dt;
         let half = 0.5 * dt;
-        // Servo: dilate y by the pressure error at the start of the step.
+        // Servo: dilate y by the pressure error at the start of the step (the servo never
+        // defers the kick, so the velocities are at the full step here).
         let dilation = self.servo.map(|servo| {
             1.0 + servo.gain * dt * (self.pressure() - servo.pressure) / servo.pressure
         });
@@ -159,7 +175,9 @@ impl<const D: usize> ShearCell<D> {
         if let Some(s) = dilation {
             self.bx.l[1] *= s;
         }
-        // Kick, drift and Lees–Edwards re-imaging in one pass over the particles.
+        // Kick (the pending closing one first), drift and Lees–Edwards re-imaging in one pass
+        // over the particles.
+        let closing = std::mem::take(&mut self.kick_pending);
         let bx = &self.bx;
         let p = &mut self.p;
         let (f, t, inv_mass, inv_inertia) = (&p.f, &p.t, &p.inv_mass, &p.inv_inertia);
@@ -178,18 +196,26 @@ impl<const D: usize> ShearCell<D> {
                     half,
                     dt,
                     dilation,
+                    closing,
                 };
                 wide_call!(kick_drift_wide, kick_drift, v, x, w, &step);
             });
         self.forces.update_list(&self.p, &self.bx)?;
         let measure = measure || self.servo.is_some();
-        let sums = self
-            .forces
-            .compute(&mut self.p, &self.bx, measure, Some(half));
+        let kick = measure.then_some(half);
+        let sums = self.forces.compute(&mut self.p, &self.bx, measure, kick);
+        self.kick_pending = kick.is_none();
         if measure {
             self.sums = sums;
         }
         Ok(())
+    }
+
+    /// Apply a pending closing half kick (no-op when there is none).
+    pub fn synchronize(&mut self) {
+        if std::mem::take(&mut self.kick_pending) {
+            ForceField::closing_kick(&mut self.p, 0.5 * self.dt);
+        }
     }
 }
 
@@ -203,9 +229,12 @@ struct KickDrift<'a, const D: usize> {
     half: f64,
     dt: f64,
     dilation: Option<f64>,
+    /// Apply the previous step's closing half kick first.
+    closing: bool,
 }
 
-/// Opening half kick, drift and Lees–Edwards re-imaging of one task's particles.
+/// Opening half kick (after the previous closing one if pending), drift and Lees–Edwards
+/// re-imaging of one task's particles.
 #[inline(always)]
 fn kick_drift<const D: usize>(
     v: &mut [SVector<f64, D>],
@@ -215,8 +244,13 @@ fn kick_drift<const D: usize>(
 ) {
     for (i, ((v, x), w)) in v.iter_mut().zip(x).zip(w).enumerate() {
         // Locals, stored once: the slices could alias as far as LLVM knows.
-        let mut vi = *v + s.f[i] * (s.half * s.inv_mass[i]);
-        *w += s.t[i] * (s.half * s.inv_inertia[i]);
+        let (mut vi, mut wi) = (*v, *w);
+        let kicks = if s.closing { 2 } else { 1 };
+        for _ in 0..kicks {
+            vi += s.f[i] * (s.half * s.inv_mass[i]);
+            wi += s.t[i] * (s.half * s.inv_inertia[i]);
+        }
+        *w = wi;
         let mut xi = *x + vi * s.dt;
         if let Some(g) = s.dilation {
             xi[1] *= g;

@@ -268,6 +268,23 @@ impl<const D: usize> ForceField<D> {
         std::mem::swap(&mut p.f, &mut self.chunks[0].f);
         std::mem::swap(&mut p.t, &mut self.chunks[0].t);
         let chunks = &self.chunks[1..];
+        if !chunks.is_empty() || kick.is_some() {
+            Self::sum_and_kick(p, chunks, kick);
+        }
+        let mut total = ContactSums::default();
+        for c in &self.chunks {
+            total.add(&c.sums);
+        }
+        total
+    }
+
+    /// The closing half kick v += h f/m, ω += h T/I of velocity Verlet, alone.
+    pub fn closing_kick(p: &mut Particles<D>, h: f64) {
+        Self::sum_and_kick(p, &[], Some(h));
+    }
+
+    /// Add the chunks' forces and torques to the particles', then kick if `kick = Some(h)`.
+    fn sum_and_kick(p: &mut Particles<D>, chunks: &[Chunk<D>], kick: Option<f64>) {
         let (inv_mass, inv_inertia) = (&p.inv_mass, &p.inv_inertia);
         p.f.par_chunks_mut(PARTICLES_PER_TASK)
             .zip(p.t.par_chunks_mut(PARTICLES_PER_TASK))
@@ -285,11 +302,6 @@ impl<const D: usize> ForceField<D> {
                 };
                 wide_call!(sum_kick_wide, sum_kick, f, t, v, w, &task);
             });
-        let mut total = ContactSums::default();
-        for c in &self.chunks {
-            total.add(&c.sums);
-        }
-        total
     }
 }
 

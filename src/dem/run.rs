@@ -228,9 +228,15 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
     while cell.step < end {
         let next = cell.step + 1;
         let measure = next % case.run.sample_every == 0;
-        if let Err(e) = cell.advance(measure) {
+        let vtk_now = case.output.vtk_every > 0 && next % case.output.vtk_every == 0;
+        let ck_now = case.output.checkpoint_every > 0 && next % case.output.checkpoint_every == 0;
+        // Steps that write nothing leave the closing kick to the next step (one pass fewer).
+        if let Err(e) = cell.advance_deferred(measure) {
             failure = Some(anyhow::anyhow!("step {next}: {e}"));
             break;
+        }
+        if vtk_now || ck_now || next == end {
+            cell.synchronize();
         }
         if measure {
             let s = measurer.sample(&cell, next > transient_step);
@@ -245,7 +251,7 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
             samples.push(s);
             bar.set_message(format!("strain {:.2}  p {:.4e}", s.strain, s.p));
         }
-        if case.output.vtk_every > 0 && next % case.output.vtk_every == 0 {
+        if vtk_now {
             let dir = out.join("vtk");
             std::fs::create_dir_all(&dir)?;
             let name = format!("particles_{next:09}.vtu");
@@ -264,7 +270,7 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
             vtk_entries.push((cell.time(), format!("vtk/{name}")));
             write_pvd(&out.join("particles.pvd"), &vtk_entries, &pvd_comment)?;
         }
-        if case.output.checkpoint_every > 0 && next % case.output.checkpoint_every == 0 {
+        if ck_now {
             Checkpoint::capture(
                 identity.clone(),
                 &cell,
@@ -280,6 +286,7 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
     }
     bar.finish_and_clear();
     ts.flush()?;
+    cell.synchronize();
     let total = timing(&cell);
     Checkpoint::capture(identity, &cell, &samples, &measurer.gr, total).write(&ck_path)?;
     if let Some(e) = failure {
