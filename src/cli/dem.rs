@@ -35,9 +35,14 @@ pub struct BenchArgs {
     /// Case file (default: the bundled reference point).
     #[arg(default_value = "cases/dem/reference-3d.toml")]
     pub case: PathBuf,
-    /// Shear steps timed (after packing).
+    /// Shear steps timed.
     #[arg(long, default_value_t = 5000)]
     pub steps: u64,
+    /// Shear steps run first and not timed, so that the timing is of the sheared steady state,
+    /// as the LAMMPS peer's is (25000 = strain 5 at the reference point); 0 times the steps
+    /// straight after packing.
+    #[arg(long, default_value_t = 25000)]
+    pub warmup: u64,
     /// Override a case key (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -86,6 +91,10 @@ fn print_headline(s: &serde_json::Value) {
     );
 }
 
+fn num(summary: &serde_json::Value, key: &str) -> f64 {
+    summary[key].as_f64().unwrap_or(f64::NAN)
+}
+
 fn bench(a: BenchArgs) -> anyhow::Result<()> {
     // The run must be long enough for the summary's averaging window: put the whole timed run
     // in the window and sample rarely so measuring costs < 1 %.
@@ -96,8 +105,9 @@ fn bench(a: BenchArgs) -> anyhow::Result<()> {
     sets.push("output.checkpoint_every=0".into());
     let base = load_case(&a.case, &sets)?;
     let dt = base.run.dt;
-    sets.push(format!("run.duration={}", a.steps as f64 * dt));
-    sets.push(format!("run.blocks={}", (a.steps / 1000 / 2).max(2)));
+    let total = a.warmup + a.steps;
+    sets.push(format!("run.duration={}", total as f64 * dt));
+    sets.push(format!("run.blocks={}", (total / 1000 / 4).max(2)));
     let case = load_case(&a.case, &sets)?;
     let all = rayon::current_num_threads();
     for threads in [1, all] {
@@ -105,25 +115,37 @@ fn bench(a: BenchArgs) -> anyhow::Result<()> {
             .num_threads(threads)
             .build()?;
         let out = a.out.join(format!("threads-{threads}"));
-        let summary = pool.install(|| {
-            run_case(
-                &case,
-                &RunOptions {
-                    out,
-                    restart: None,
-                    max_steps: None,
-                },
-            )
-        })?;
-        let num = |k: &str| summary[k].as_f64().unwrap_or(f64::NAN);
+        let run = |restart: Option<PathBuf>, max_steps: Option<u64>| {
+            pool.install(|| {
+                run_case(
+                    &case,
+                    &RunOptions {
+                        out: out.clone(),
+                        restart,
+                        max_steps,
+                    },
+                )
+            })
+        };
+        // The warm-up run ends with a checkpoint; the timed run continues from it, and its
+        // summary's times (accumulated over both) minus the warm-up's are the timed steps'.
+        let (warm_wall, warm_cpu, summary) = if a.warmup > 0 {
+            let w = run(None, Some(a.warmup))?;
+            let s = run(Some(out.join("checkpoint.json")), None)?;
+            (num(&w, "wall_time_s"), num(&w, "cpu_time_s"), s)
+        } else {
+            (0.0, 0.0, run(None, None)?)
+        };
+        let wall = num(&summary, "wall_time_s") - warm_wall;
+        let cpu = num(&summary, "cpu_time_s") - warm_cpu;
+        let particle_steps = (a.steps * case.particles.n as u64) as f64;
         println!(
-            "threads = {threads}: {:.4e} particle-steps/s wall, {:.4e} per CPU-second ({} particles, {} steps, wall {:.2} s, cpu {:.2} s)",
-            num("particle_steps_per_second"),
-            num("particle_steps_per_cpu_second"),
+            "threads = {threads}: {:.4e} particle-steps/s wall, {:.4e} per CPU-second ({} particles, {} steps timed after {} warm-up steps, wall {wall:.2} s, cpu {cpu:.2} s)",
+            particle_steps / wall,
+            particle_steps / cpu,
             case.particles.n,
             a.steps,
-            num("wall_time_s"),
-            num("cpu_time_s"),
+            a.warmup,
         );
         if all == 1 {
             break;

@@ -6,7 +6,7 @@
 use super::cell::PARTICLES_PER_TASK;
 use super::contact::{ContactLaw, PairState};
 use super::lanes::{wide_call, wide_variant, wide_vectors, F64s, Lane};
-use super::lees_edwards::LeesEdwardsBox;
+use super::lees_edwards::{Images, LeesEdwardsBox};
 use super::neighbour::{max_displacement2, BuildReference, NeighbourError, NeighbourList};
 use super::particles::Particles;
 use super::spin::Spin;
@@ -175,21 +175,17 @@ impl<const D: usize> ForceField<D> {
 
     /// Pick each chunk's near pairs (within `skin`) from the list.
     fn select_near(&mut self, p: &Particles<D>, bx: &LeesEdwardsBox<D>, skin: f64) {
-        let (start, nbr) = (&self.nlist.start, &self.nlist.j);
-        let (x, radius) = (&p.x, &p.radius);
-        let images = bx.images();
-        self.chunks.par_iter_mut().for_each(|c| {
-            c.near.clear();
-            for i in c.rows.clone() {
-                for (k, &j) in (start[i]..).zip(&nbr[start[i]..start[i + 1]]) {
-                    let j = j as usize;
-                    let cut = radius[i] + radius[j] + skin;
-                    if images.min_image(x[i] - x[j]).0.norm_squared() < cut * cut {
-                        c.near.push([i as u32, j as u32, (k - c.offset) as u32]);
-                    }
-                }
-            }
-        });
+        let sel = NearSelection {
+            start: &self.nlist.start,
+            nbr: &self.nlist.j,
+            x: &p.x,
+            radius: &p.radius,
+            images: bx.images(),
+            skin,
+        };
+        self.chunks
+            .par_iter_mut()
+            .for_each(|c| wide_call!(near_pairs_wide, near_pairs, c, &sel));
     }
 
     /// Install a list and history (checkpoint restart).
@@ -304,6 +300,44 @@ impl<const D: usize> ForceField<D> {
             });
     }
 }
+
+/// What [`near_pairs`] reads.
+struct NearSelection<'a, const D: usize> {
+    start: &'a [usize],
+    nbr: &'a [u32],
+    x: &'a [SVector<f64, D>],
+    radius: &'a [f64],
+    images: Images<D>,
+    skin: f64,
+}
+
+/// The chunk's list pairs within r_i + r_j + skin, in list order. Branch-free: every pair is
+/// written to the next slot, which advances only if the pair is near (about half of them
+/// are, so a branch would be mispredicted).
+#[inline(always)]
+fn near_pairs<const D: usize>(c: &mut Chunk<D>, s: &NearSelection<'_, D>) {
+    let rows = c.rows.clone();
+    let pairs = s.start[rows.end] - s.start[rows.start];
+    c.near.clear();
+    c.near.resize(pairs, [0; 3]);
+    let mut q = 0;
+    for i in rows {
+        let (xi, ri) = (s.x[i], s.radius[i]);
+        for (k, &j) in (s.start[i]..).zip(&s.nbr[s.start[i]..s.start[i + 1]]) {
+            let ju = j as usize;
+            let cut = ri + s.radius[ju] + s.skin;
+            let d2 = s.images.min_image(xi - s.x[ju]).0.norm_squared();
+            // q ≤ k − offset < pairs here; the min tells the compiler.
+            c.near[q.min(pairs - 1)] = [i as u32, j, (k - c.offset) as u32];
+            q += usize::from(d2 < cut * cut);
+        }
+    }
+    c.near.truncate(q);
+}
+
+wide_variant!(
+    fn near_pairs_wide<const D: usize>(c: &mut Chunk<D>, s: &NearSelection<'_, D>) = near_pairs
+);
 
 /// The read-only inputs of [`sum_kick`] for one task of particles from `first` on.
 struct SumKick<'a, const D: usize> {
