@@ -55,7 +55,7 @@ def main():
         "run_date_utc": max(datetime.datetime.fromtimestamp(p.stat().st_mtime, datetime.timezone.utc)
                             for p in bench.glob("log.bench_np*_*[0-9]")).strftime("%Y-%m-%dT%H:%MZ"),
         "machine": {"nproc": os.cpu_count(), "cpu_model": cpu_model(), "kernel": platform.release(),
-                    "note": "2 cores shared with other agents compiling Rust; see loadavg_before and cpu_use_percent_per_rank"},
+                    "note": "2 cores; no other job was running (loadavg_before includes the session shell); see cpu_use_percent_per_rank"},
         "lammps_version": version,
         "lammps_binary": "/usr/bin/lmp, Debian bookworm package lammps 20220106.git7586adbb6a+ds1-2+b2 (OpenMPI 4.1.4; no OPENMP/INTEL/KOKKOS packages, so no -sf omp)",
         "runs": runs,
