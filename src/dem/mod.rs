@@ -4,9 +4,9 @@
 //! cell + Verlet lists, rayon threads, block-averaged rheology.
 //!
 //! Data flow: [`case`] (TOML) → [`packing`] → [`cell::ShearCell`] advanced by velocity Verlet
-//! ([`cell`]) with pair forces from [`forces`] ([`contact`] law, [`neighbour`] list, Lees–Edwards
-//! [`lees_edwards`] images) → [`measure`] samples → [`average`] → [`output`]; [`run`] drives it
-//! and writes [`checkpoint`]s.
+//! ([`cell`]) with pair forces from [`forces`] ([`contact`] law evaluated on [`lanes`],
+//! [`neighbour`] list and its near pairs, Lees–Edwards [`lees_edwards`] images) → [`measure`]
+//! samples → [`average`] → [`output`]; [`run`] drives it and writes [`checkpoint`]s.
 
 pub mod average;
 pub mod case;
