@@ -343,3 +343,41 @@ fn sheared_energy_balance_closes() {
         "Γ = {gamma}, γ̇τ = {work}"
     );
 }
+
+#[test]
+fn every_overlapping_pair_is_found_at_every_step() {
+    // The pair pass tests only the near pairs (list pairs within a tenth of the skin, re-picked
+    // when a particle may have closed the gap) and checks the list only then: a missed contact
+    // would be a silent error. Reference: the O(N²) minimum-image count of overlapping pairs,
+    // at every step of a hot, fast-sheared gas (γ̇ = 3, so the Lees–Edwards offset wraps and
+    // the lists are rebuilt and re-picked many times), 2D and 3D.
+    fn check<const D: usize>() {
+        let t_c = linear_collision_time(K, 0.5, 50.0);
+        let l = law(0.5, 50.0, t_c / 25.0);
+        let (p, bx) = gas::<D>(300, 0.35, 3.0, &l);
+        let mut c = cell(p, bx, l, 3.0);
+        let mut total = 0;
+        for step in 0..3000 {
+            c.advance(true).unwrap();
+            let (x, r) = (&c.p.x, &c.p.radius);
+            let mut brute = 0;
+            for i in 0..x.len() {
+                for j in i + 1..x.len() {
+                    let rs = r[i] + r[j];
+                    if c.bx.min_image(x[i] - x[j]).0.norm_squared() < rs * rs {
+                        brute += 1;
+                    }
+                }
+            }
+            assert_eq!(c.sums.contacts, brute, "D = {D}, step {step}");
+            total += brute;
+        }
+        assert!(total > 3000, "D = {D}: only {total} contacts seen");
+        assert!(
+            c.forces.nlist.builds > 5,
+            "D = {D}: the list was never rebuilt"
+        );
+    }
+    check::<2>();
+    check::<3>();
+}
