@@ -1,7 +1,10 @@
-//! The pair-force loop: each listed pair is computed once; rows are split into as many chunks
-//! as rayon has threads, each chunk accumulating into its own force buffers, which are then
-//! summed in chunk order. The result is therefore bit-for-bit reproducible for a given thread
-//! count (and, with one thread, identical to a plain serial loop).
+//! The pair-force loop. Each step tests the near pairs (the Verlet-list pairs within a tenth of
+//! the skin, see [`NEAR_SKIN_FRACTION`]) once each; the overlapping ones are gathered in
+//! batches, run through the contact law on SIMD lanes ([`super::lanes`]) and scattered back in
+//! list order. Rows are split into as many chunks as rayon has threads, each chunk
+//! accumulating into its own force buffers, which are then summed in chunk order. The result
+//! is therefore bit-for-bit reproducible for a given thread count (and, with one thread,
+//! identical to a plain serial loop over the list).
 
 use super::cell::PARTICLES_PER_TASK;
 use super::contact::{ContactLaw, PairState};
@@ -61,8 +64,8 @@ struct Chunk<const D: usize> {
 /// list within r_i + r_j + near skin, picked from it whenever a particle may have moved far
 /// enough to close that gap (a few steps at the reference point, against ~100 for the list):
 /// the list pairs farther out are not tested in between. On the reference point (list skin
-/// 0.3 d, 2026-12-14) fractions 0.1–0.2 were best and within noise of each other; 0.3 was
-/// 2 % slower.
+/// 0.3 d, 2026-12-14) fractions 0.1–0.2 were best and within noise of each other; 0.05 was
+/// 7 % slower (re-picked too often).
 const NEAR_SKIN_FRACTION: f64 = 0.1;
 
 /// Contact law, neighbour list and tangential-spring history of all pairs.
