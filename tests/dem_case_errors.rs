@@ -104,3 +104,19 @@ fn the_binary_prints_one_line_and_exits_nonzero() {
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(err.contains("contact.k_n"), "{err}");
 }
+
+#[test]
+fn bundled_cases_load() {
+    // The cases under cases/dem are what a user runs first (README); a key renamed or a range
+    // tightened in the code must not leave them unreadable. Four are bundled.
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/dem");
+    let mut loaded = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            load_case(&path, &[]).unwrap_or_else(|e| panic!("{e}"));
+            loaded += 1;
+        }
+    }
+    assert_eq!(loaded, 4, "cases in {}", dir.display());
+}

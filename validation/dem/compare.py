@@ -40,13 +40,18 @@ QUANTITIES = [  # (label, granflow key, LAMMPS key): the four the issue asks to 
     ("Θ", "theta", "theta"),
 ]
 EXTRA = [  # compared and judged the same way when both codes report them; not in the summary count
-    ("Θ_rot = Σ I ω²/(3Nm)", "theta_rot", "theta_rot"),
+    ("Θ_rot = Σ I ω²/(3Nm) (LAMMPS's; granflow's + I Ω²/3m)", "theta_rot", "theta_rot"),
     ("Z (contacts/particle, rattlers incl.)", "z", "Z"),
 ]
 POINTS = [
     ("reference", "reference (φ = 0.58, μ = 0.5, e = 0.883)", "granflow_reference-3d.json"),
     ("dilute", "dilute (φ = 0.1, μ = 0, e = 0.9)", "granflow_dilute-3d.json"),
 ]
+# granflow's Θ_rot = Σ I|ω − Ω|²/(3Nm) subtracts the spin Ω = γ̇/2 of the mean flow, LAMMPS's
+# does not: with a mean spin Ω (friction couples spins to the flow) the two differ by
+# I Ω²/(3m) = (d²/10)(γ̇/2)²/3 for spheres. Only compared where LAMMPS reports it (μ > 0; at
+# μ = 0 spins never change and the dilute point has no rotational temperature to compare).
+THETA_ROT_SHIFT = 0.1 * D**2 * (GDOT / 2) ** 2 / 3
 GD_EXE = "target/release/granflow"
 GD_CLOSURE = "closures/garzo-dufty.toml"
 GD_ARGS = ["--phi", "0.1", "--e", "0.9", "--format", "json"]
@@ -113,6 +118,10 @@ def dem_table(lines, point, title, gfile):
         l = value(lam, lkey) if lam else None
         if (gkey, lkey) in [(k, q) for _, k, q in EXTRA] and g is None and l is None:
             continue
+        if gkey == "theta_rot":
+            if l is None:
+                continue
+            g = g and (g[0] + THETA_ROT_SHIFT, g[1])
         if g and l:
             sigma = math.hypot(g[1], l[1])
             z = (g[0] - l[0]) / sigma if sigma > 0 else math.inf
