@@ -105,7 +105,13 @@ def dem_table(lines, point, title, gfile):
         lines.append(f"- LAMMPS {lam['lammps_version']}, {len(lam.get('runs', []))} independent run(s) combined ({wins}).")
     if gra:
         prov = gra.get("provenance", {})
-        if isinstance(prov, dict) and prov.get("program"):
+        if gra.get("runs"):
+            wins = ", ".join(f"seed {r['seed']}: strain {r['window']['strain_min']:.1f}–{r['window']['strain_max']:.1f}"
+                             for r in sorted(gra["runs"], key=lambda r: r["seed"]))
+            first = " ".join(prov.get("command", [])) if isinstance(prov, dict) else ""
+            lines.append(f"- {prov.get('program', 'granflow')}, {len(gra['runs'])} independent run(s) combined ({wins}); "
+                         f"one of them: `{first}`.")
+        elif isinstance(prov, dict) and prov.get("program"):
             lines.append(f"- {prov['program']}" + (f", `{' '.join(prov['command'])}`" if prov.get("command") else "") + ".")
         lacking = [k for _, k, _ in QUANTITIES if value(gra, k) is None]
         if lacking:

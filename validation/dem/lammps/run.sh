@@ -3,7 +3,7 @@
 # (binary /usr/bin/lmp), mpirun (OpenMPI, pulled in by the package) and python3. Runs in scratch
 # directories (restart files stay out of git); writes raw/<point>_seed<S>/ (trimmed log, averaged
 # series), results_{reference,dilute}.json and benchmark.json next to this script.
-#   ./run.sh [SCRATCH]      (default /tmp/granflow-lammps); about 100 min of one free core.
+#   ./run.sh [SCRATCH]      (default /tmp/granflow-lammps); about 4 h of one free core.
 #   ONLY="dilute:20261219:100" ./run.sh   runs just the listed POINT:SEED:STRAIN_END runs.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
@@ -40,11 +40,12 @@ if [[ -n "${ONLY:-}" ]]; then
 fi
 run reference 20261214 25
 run reference 20261216 50
-# four independent dilute runs: its slow density fluctuations make one run's error bar
-# optimistic, so the comparison uses the scatter between runs (../README.md)
-for seed in 20261215 20261217 20261219 20261221; do run dilute "$seed" 100; done
+# six independent dilute runs: its slow fluctuations make one run's error bar optimistic, so
+# the comparison also uses the scatter between runs (../README.md). (The committed seeds
+# 20261215 and 20261217 were run to strain 60 only.)
+for seed in 20261215 20261217 20261219 20261221 20261223 20261225; do run dilute "$seed" 100; done
 python3 "$HERE/parse_lammps.py" reference "$HERE"/raw/reference_seed* --strain-min 5
-python3 "$HERE/parse_lammps.py" dilute "$HERE"/raw/dilute_seed* --strain-min 10
+python3 "$HERE/parse_lammps.py" dilute "$HERE"/raw/dilute_seed* --strain-min 20
 
 B="$S/bench"
 mkdir -p "$B" "$HERE/raw/bench"
