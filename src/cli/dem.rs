@@ -1,7 +1,10 @@
-//! `granflow dem ...`: run DEM shear-cell cases and the benchmark.
+//! `granflow dem ...`: run DEM shear-cell cases, the benchmark, and time-series figures.
 
 use crate::dem::case::load_case;
 use crate::dem::run::{run_case, RunOptions};
+use crate::dem::timeseries::{block_means, TimeSeries};
+use crate::io::plot::{write_figure, Panel, Series};
+use anyhow::bail;
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
 
@@ -13,6 +16,34 @@ pub enum DemCommand {
     /// Benchmark: the reference case for a fixed number of steps, single thread and all
     /// threads; prints particle-steps per second.
     Bench(BenchArgs),
+    /// Plot the time series of one or more runs (block means along strain), one panel per
+    /// quantity, to an SVG or PNG: transients, steady windows, runs against each other.
+    Plot(PlotArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// Run directories (their timeseries.csv) or CSV files with a header row.
+    #[arg(required = true)]
+    pub runs: Vec<PathBuf>,
+    /// Columns to plot, one panel each (comma-separated or repeated).
+    #[arg(long, value_delimiter = ',', default_value = "theta,p,shear_stress")]
+    pub quantity: Vec<String>,
+    /// Column on the horizontal axis.
+    #[arg(long, default_value = "strain")]
+    pub x: String,
+    /// Width of the blocks averaged, in units of the x column (0: every sample).
+    #[arg(long, default_value_t = 1.0)]
+    pub block: f64,
+    /// Legend labels, one per run in order (default: the run directory's or file's name).
+    #[arg(long)]
+    pub label: Vec<String>,
+    /// Figure title (default: what is averaged and the granflow version).
+    #[arg(long)]
+    pub title: Option<String>,
+    /// Figure file (.svg or .png).
+    #[arg(long, default_value = "out/dem/timeseries.svg")]
+    pub out: PathBuf,
 }
 
 #[derive(Debug, Args)]
@@ -68,7 +99,80 @@ pub fn run(c: DemCommand) -> anyhow::Result<()> {
             Ok(())
         }
         DemCommand::Bench(a) => bench(a),
+        DemCommand::Plot(a) => plot(a),
     }
+}
+
+/// Axis label of a timeseries.csv column (output.rs names them), the name itself otherwise.
+fn axis_label(column: &str) -> String {
+    match column {
+        "t" => "t".into(),
+        "strain" => "strain γ".into(),
+        "theta" => "Θ".into(),
+        "theta_rot" => "Θ_rot".into(),
+        "p" => "p".into(),
+        "shear_stress" => "τ = −P_xy".into(),
+        "z" => "Z".into(),
+        "dissipation" => "Γ".into(),
+        other => other.into(),
+    }
+}
+
+fn plot(a: PlotArgs) -> anyhow::Result<()> {
+    if !a.label.is_empty() && a.label.len() != a.runs.len() {
+        bail!(
+            "--label: {} labels for {} runs (give one per run, or none)",
+            a.label.len(),
+            a.runs.len()
+        );
+    }
+    if !(a.block.is_finite() && a.block >= 0.0) {
+        bail!("--block: {} is not a width ≥ 0", a.block);
+    }
+    let mut panels: Vec<Panel> = a
+        .quantity
+        .iter()
+        .map(|q| Panel {
+            title: axis_label(q),
+            x_label: axis_label(&a.x),
+            y_label: axis_label(q),
+            series: vec![],
+            log_y: false,
+        })
+        .collect();
+    for (i, path) in a.runs.iter().enumerate() {
+        let ts = TimeSeries::read(path)?;
+        let label = a.label.get(i).cloned().unwrap_or_else(|| {
+            path.file_name().map_or_else(
+                || path.display().to_string(),
+                |n| n.to_string_lossy().into(),
+            )
+        });
+        let x = ts.column(&a.x)?;
+        for (panel, q) in panels.iter_mut().zip(&a.quantity) {
+            let (bx, by) = block_means(x, ts.column(q)?, a.block);
+            panel.series.push(Series {
+                label: label.clone(),
+                x: bx,
+                y: by,
+            });
+        }
+    }
+    let title = if let Some(t) = a.title {
+        t
+    } else if a.block > 0.0 {
+        format!(
+            "DEM shear cell, means over blocks of {} in {} — granflow {}",
+            a.block,
+            a.x,
+            env!("CARGO_PKG_VERSION")
+        )
+    } else {
+        format!("DEM shear cell — granflow {}", env!("CARGO_PKG_VERSION"))
+    };
+    write_figure(&a.out, &title, &panels)?;
+    eprintln!("wrote {}", a.out.display());
+    Ok(())
 }
 
 fn print_headline(s: &serde_json::Value) {

@@ -6,7 +6,8 @@
 //! Data flow: [`case`] (TOML) → [`packing`] → [`cell::ShearCell`] advanced by velocity Verlet
 //! ([`cell`]) with pair forces from [`forces`] ([`contact`] law evaluated on [`lanes`],
 //! [`neighbour`] list and its near pairs, Lees–Edwards [`lees_edwards`] images) → [`measure`]
-//! samples → [`average`] → [`output`]; [`run`] drives it and writes [`checkpoint`]s.
+//! samples → [`average`] → [`output`]; [`run`] drives it and writes [`checkpoint`]s;
+//! [`timeseries`] reads a run's series back for `granflow dem plot`.
 
 pub mod average;
 pub mod case;
@@ -24,3 +25,4 @@ pub mod particles;
 pub mod rng;
 pub mod run;
 pub mod spin;
+pub mod timeseries;
