@@ -1,5 +1,6 @@
-//! `granflow dem plot` on the output of `granflow dem run`, as a user calls them: the figure is
-//! written, and a wrong column or label count is a one-line error that names what is wrong.
+//! `granflow dem plot` on the output of `granflow dem run`, as a user calls them: the run's CSVs
+//! carry their provenance, the figure is written, and a wrong column or label count is a
+//! one-line error that names what is wrong.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -53,6 +54,22 @@ fn plots_a_run_and_names_bad_columns() {
     std::fs::write(d.join("case.toml"), CASE).unwrap();
     let run = granflow(d, &["dem", "run", "case.toml", "--out", "run"]);
     assert!(run.status.success(), "{}", stderr(&run));
+    // Each CSV opens with what wrote it and every input (the brief's provenance rule), as
+    // `#` lines that CSV readers skip.
+    for csv in ["timeseries.csv", "g_r.csv"] {
+        let text = std::fs::read_to_string(d.join("run").join(csv)).unwrap();
+        let mut lines = text.lines();
+        let who = lines.next().unwrap();
+        assert!(
+            who.starts_with("# granflow ") && who.contains("dem run case.toml"),
+            "{csv}: {who}"
+        );
+        let inputs = lines.next().unwrap();
+        assert!(
+            inputs.starts_with("# inputs: {") && inputs.contains("\"k_n\":10000.0"),
+            "{csv}: {inputs}"
+        );
+    }
 
     let plot = granflow(
         d,

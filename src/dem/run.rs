@@ -191,10 +191,13 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
     };
     let packing_wall = t_pack.elapsed().as_secs_f64();
 
+    let prov = crate::provenance::Provenance::now();
+    let origin = provenance_lines(&prov, case);
     let ts_path = out.join("timeseries.csv");
     let mut ts = std::io::BufWriter::new(
         std::fs::File::create(&ts_path).with_context(|| format!("{}", ts_path.display()))?,
     );
+    write!(ts, "{origin}")?;
     writeln!(ts, "{}", timeseries_header(D))?;
     for s in &samples {
         write_sample(&mut ts, D, s)?;
@@ -213,7 +216,6 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
     );
     bar.set_position(cell.step);
     let mut vtk_entries: Vec<(f64, String)> = Vec::new();
-    let prov = crate::provenance::Provenance::now();
     let pvd_comment = format!("{} DEM particles: {}", prov.program, prov.command.join(" "));
     let ck_path = out.join("checkpoint.json");
     let start_step = cell.step;
@@ -309,7 +311,13 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
     };
     let summary = summarize(case, &samples, &measurer.gr, &info);
     write_json(&out.join("summary.json"), &summary)?;
-    write_gr(&out.join("g_r.csv"), &measurer, D, case.mean_diameter())?;
+    write_gr(
+        &out.join("g_r.csv"),
+        &origin,
+        &measurer,
+        D,
+        case.mean_diameter(),
+    )?;
     Ok(summary)
 }
 
@@ -338,8 +346,20 @@ fn write_json(path: &Path, v: &serde_json::Value) -> anyhow::Result<()> {
         .with_context(|| format!("{}: cannot write", path.display()))
 }
 
-fn write_gr(path: &Path, m: &Measurer, d: usize, dm: f64) -> anyhow::Result<()> {
+/// `#` lines that open each CSV of a run: the program, the command line and every input (as
+/// the summary's `inputs`), so that a file moved away from its run still says what made it.
+fn provenance_lines(prov: &crate::provenance::Provenance, case: &DemCase) -> String {
+    format!(
+        "# {}: {}\n# inputs: {}\n",
+        prov.program,
+        prov.command.join(" "),
+        serde_json::to_string(case).unwrap_or_default()
+    )
+}
+
+fn write_gr(path: &Path, origin: &str, m: &Measurer, d: usize, dm: f64) -> anyhow::Result<()> {
     let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    write!(w, "{origin}")?;
     writeln!(w, "r_over_sigma,g")?;
     for (h, g) in m.gr.g(d, dm) {
         writeln!(w, "{h},{g}")?;

@@ -1,5 +1,5 @@
 //! Reading a shear-cell time series (`timeseries.csv` of `granflow dem run`, or any CSV with
-//! a header row) back in, and block means along it, for `granflow dem plot`.
+//! a header row after optional `#` lines) back in, and block means along it, for `granflow dem plot`.
 
 use std::path::{Path, PathBuf};
 
@@ -45,12 +45,13 @@ pub struct TimeSeries {
 }
 
 impl TimeSeries {
-    /// Parse comma-separated text whose first line names the columns.
+    /// Parse comma-separated text whose first line names the columns, after any `#` lines
+    /// (the provenance that `granflow dem run` writes first).
     pub fn parse(path: &Path, text: &str) -> Result<Self, SeriesError> {
         let mut lines = text
             .lines()
             .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty());
+            .filter(|(_, l)| !(l.trim().is_empty() || l.starts_with('#')));
         let (_, header) = lines.next().ok_or_else(|| SeriesError::Empty {
             path: path.to_owned(),
         })?;
@@ -146,7 +147,7 @@ mod tests {
     #[test]
     fn parses_columns_and_names_bad_fields() {
         let p = Path::new("ts.csv");
-        let ts = TimeSeries::parse(p, "strain,theta\n0.5,1\n1.5,2\n").unwrap();
+        let ts = TimeSeries::parse(p, "# granflow\nstrain,theta\n0.5,1\n1.5,2\n").unwrap();
         assert_eq!(ts.column("theta").unwrap(), &[1.0, 2.0]);
         let e = ts.column("p").unwrap_err().to_string();
         assert!(e.contains("ts.csv") && e.contains("`p`") && e.contains("strain, theta"));

@@ -40,7 +40,7 @@ def binned(rows):
 
 def granflow_rows(path):
     with open(path) as f:
-        for r in csv.DictReader(f):
+        for r in csv.DictReader(line for line in f if not line.startswith("#")):
             yield float(r["strain"]), {q: float(r[q]) for q in QUANTITIES}
 
 
