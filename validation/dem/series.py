@@ -1,20 +1,28 @@
 #!/usr/bin/env python3
-"""Seed-averaged time series of the dilute point for the figure `dilute-series.svg`.
+"""Seed-averaged time series of a comparison point for the figures `<point>-series.svg`.
 
 Each run's Θ, p and τ are averaged over bins of one strain unit, then the bins are averaged
-over the runs that reach them (LAMMPS seeds 20261215/17 stop at strain 60). Writes CSVs with
-granflow's timeseries.csv column names, which `granflow dem plot` reads:
+over the runs that reach them (e.g. LAMMPS dilute seeds 20261215/17 stop at strain 60). Writes
+series/<point>_{granflow,lammps}.csv with granflow's timeseries.csv column names, which
+`granflow dem plot` reads (G = target/release/granflow):
 
-  granflow dem run cases/dem/dilute-3d.toml --set seed=11 --set run.initial_theta=1 \
+  $G dem run cases/dem/dilute-3d.toml --set seed=11 --set run.initial_theta=1 \
       --out out/dilute-cold                      # the cold start the earlier comparison had
-  python3 validation/dem/series.py --granflow-hot out/dilute-s*/timeseries.csv \
+  python3 validation/dem/series.py dilute --granflow out/dilute-s*/timeseries.csv \
       --granflow-cold out/dilute-cold/timeseries.csv
-  cd validation/dem/series && ../../../target/release/granflow dem plot lammps.csv \
-      granflow.csv granflow_cold_start.csv --block 0 --label "LAMMPS, Θ₀ = 6.3 (6 runs)" \
-      --label "granflow, Θ₀ = 6.3 (8 runs)" --label "granflow, Θ₀ = 1 (1 run)" \
-      --out ../dilute-series.svg
+  python3 validation/dem/series.py reference --granflow out/ref/timeseries.csv
+  cd validation/dem/series
+  $G dem plot dilute_lammps.csv dilute_granflow.csv --block 0 --label "LAMMPS (6 runs)" \
+      --label "granflow (8 runs)" --out ../dilute-series.svg \
+      --title "Dilute point φ = 0.1, e = 0.9, μ = 0, N = 4000, Θ₀ = 6.3: seed means per unit strain"
+  $G dem plot dilute_granflow_cold_start.csv dilute_granflow.csv --quantity theta --block 0 \
+      --label "granflow, Θ₀ = 1 (seed 11)" --label "granflow, Θ₀ = 6.3 (8 runs)" \
+      --title "Dilute point: a cold start needs ~25 strain units" --out ../dilute-cold-start.svg
+  $G dem plot reference_lammps.csv reference_granflow.csv --block 5 --label "LAMMPS (2 runs)" \
+      --label "granflow (1 run)" --out ../reference-series.svg \
+      --title "Reference point φ = 0.58, μ = 0.5, N = 4000: means over 5 strain units"
 
-The LAMMPS series are lammps/raw/dilute_seed*/ave_dilute.dat (fix ave/time over 1000 steps:
+The LAMMPS series are lammps/raw/<point>_seed*/ave_<point>.dat (fix ave/time over 1000 steps:
 step, strain, theta, p, tau, ...). Standard library only.
 """
 import argparse
@@ -35,7 +43,9 @@ def binned(rows):
         for q in QUANTITIES:
             s[q][0] += vals[q]
             s[q][1] += 1
-    return {b: {q: v[0] / v[1] for q, v in s.items()} for b, s in acc.items()}
+    # a bin the run only touches (its last sample just past the end) is dropped
+    full = max(s[QUANTITIES[0]][1] for s in acc.values())
+    return {b: {q: v[0] / v[1] for q, v in s.items()} for b, s in acc.items() if s[QUANTITIES[0]][1] * 2 >= full}
 
 
 def granflow_rows(path):
@@ -67,16 +77,17 @@ def write_mean(runs, dest):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--granflow-hot", nargs="+", required=True, help="timeseries.csv of the Θ = 6.3 runs")
-    ap.add_argument("--granflow-cold", nargs="*", default=[], help="timeseries.csv of Θ = 1 runs")
+    ap.add_argument("point", choices=["reference", "dilute"])
+    ap.add_argument("--granflow", nargs="+", required=True, help="timeseries.csv of granflow's runs")
+    ap.add_argument("--granflow-cold", nargs="*", default=[], help="timeseries.csv of cold-started runs")
     ap.add_argument("--out", default=str(HERE / "series"))
     a = ap.parse_args()
     out = Path(a.out)
-    write_mean([binned(granflow_rows(p)) for p in a.granflow_hot], out / "granflow.csv")
+    write_mean([binned(granflow_rows(p)) for p in a.granflow], out / f"{a.point}_granflow.csv")
     if a.granflow_cold:
-        write_mean([binned(granflow_rows(p)) for p in a.granflow_cold], out / "granflow_cold_start.csv")
-    lam = sorted((HERE / "lammps" / "raw").glob("dilute_seed*/ave_dilute.dat"))
-    write_mean([binned(lammps_rows(p)) for p in lam], out / "lammps.csv")
+        write_mean([binned(granflow_rows(p)) for p in a.granflow_cold], out / f"{a.point}_granflow_cold_start.csv")
+    lam = sorted((HERE / "lammps" / "raw").glob(f"{a.point}_seed*/ave_{a.point}.dat"))
+    write_mean([binned(lammps_rows(p)) for p in lam], out / f"{a.point}_lammps.csv")
 
 
 if __name__ == "__main__":
