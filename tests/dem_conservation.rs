@@ -381,3 +381,46 @@ fn every_overlapping_pair_is_found_at_every_step() {
     check::<2>();
     check::<3>();
 }
+
+#[test]
+fn threaded_and_serial_passes_give_the_same_bits() {
+    // A step runs its passes on the threads only when it has enough near pairs
+    // (forces::MIN_PARALLEL_NEAR_PAIRS); both paths must do the same arithmetic on the same
+    // chunks, so a dense sheared frictional packing (thousands of near pairs) advanced with the
+    // threads always on and always off must agree to the bit. Two threads, two chunks.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let l = law(0.5, 50.0, 2e-4);
+        let (p, bx) = gas::<3>(1500, 0.58, 0.3, &l);
+        let run = |min_near: usize| {
+            let n = p.len();
+            let mut c = ShearCell::new(
+                p.clone(),
+                bx.clone(),
+                ForceField::new(l, 0.3, n).with_min_parallel_near_pairs(min_near),
+                Protocol::Steady { rate: 1.0 },
+                None,
+                l.dt,
+            )
+            .unwrap();
+            c.add_streaming_profile();
+            for s in 0..300 {
+                c.advance(s % 10 == 0).unwrap();
+            }
+            assert_eq!(c.forces.parallel(), min_near == 0);
+            let bits = |v: &[SVector<f64, 3>]| -> Vec<u64> {
+                v.iter()
+                    .flat_map(|a| a.iter().map(|x| x.to_bits()))
+                    .collect()
+            };
+            (bits(&c.p.x), bits(&c.p.v), bits(&c.p.w))
+        };
+        assert!(
+            run(0) == run(usize::MAX),
+            "threaded and serial trajectories differ"
+        );
+    });
+}

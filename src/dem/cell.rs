@@ -181,12 +181,9 @@ impl<const D: usize> ShearCell<D> {
         let bx = &self.bx;
         let p = &mut self.p;
         let (f, t, inv_mass, inv_inertia) = (&p.f, &p.t, &p.inv_mass, &p.inv_inertia);
-        p.v.par_chunks_mut(PARTICLES_PER_TASK)
-            .zip(p.x.par_chunks_mut(PARTICLES_PER_TASK))
-            .zip(p.w.par_chunks_mut(PARTICLES_PER_TASK))
-            .enumerate()
-            .for_each(|(c, ((v, x), w))| {
-                let r = c * PARTICLES_PER_TASK..c * PARTICLES_PER_TASK + v.len();
+        let task =
+            |first: usize, v: &mut [SVector<f64, D>], x: &mut [SVector<f64, D>], w: &mut [Spin]| {
+                let r = first..first + v.len();
                 let step = KickDrift {
                     f: &f[r.clone()],
                     t: &t[r.clone()],
@@ -199,7 +196,16 @@ impl<const D: usize> ShearCell<D> {
                     closing,
                 };
                 wide_call!(kick_drift_wide, kick_drift, v, x, w, &step);
-            });
+            };
+        if self.forces.parallel() {
+            p.v.par_chunks_mut(PARTICLES_PER_TASK)
+                .zip(p.x.par_chunks_mut(PARTICLES_PER_TASK))
+                .zip(p.w.par_chunks_mut(PARTICLES_PER_TASK))
+                .enumerate()
+                .for_each(|(c, ((v, x), w))| task(c * PARTICLES_PER_TASK, v, x, w));
+        } else {
+            task(0, &mut p.v, &mut p.x, &mut p.w);
+        }
         self.forces.update_list(&self.p, &self.bx)?;
         let measure = measure || self.servo.is_some();
         let kick = measure.then_some(half);
@@ -214,7 +220,7 @@ impl<const D: usize> ShearCell<D> {
     /// Apply a pending closing half kick (no-op when there is none).
     pub fn synchronize(&mut self) {
         if std::mem::take(&mut self.kick_pending) {
-            ForceField::closing_kick(&mut self.p, 0.5 * self.dt);
+            ForceField::closing_kick(&mut self.p, 0.5 * self.dt, self.forces.parallel());
         }
     }
 }

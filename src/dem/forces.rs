@@ -80,11 +80,35 @@ pub struct ForceField<const D: usize> {
     /// State at the last near-pair selection.
     near_ref: BuildReference<D>,
     chunks: Vec<Chunk<D>>,
+    /// See [`MIN_PARALLEL_NEAR_PAIRS`].
+    min_parallel_near: usize,
     scratch: Vec<SVector<f64, D>>,
     carried: Vec<SVector<f64, D>>,
 }
 
+/// Fewest near pairs (over all chunks) for which a step runs its passes on the rayon threads.
+/// Below it a step's work is a few tens of microseconds (the dilute point: ≈ 50 µs for
+/// N = 4000) and waking the threads for each of its three parallel passes costs more than it
+/// saves: two threads were 1.8× slower than one there, while the reference point (≈ 10⁴ near
+/// pairs) gains from them (validation/dem/README.md, "Speed"). Serial and parallel passes do
+/// the same arithmetic on the same chunks, so the choice never changes a trajectory.
+const MIN_PARALLEL_NEAR_PAIRS: usize = 2048;
+
 impl<const D: usize> ForceField<D> {
+    /// Whether this step's passes should use the rayon threads (see
+    /// [`MIN_PARALLEL_NEAR_PAIRS`]); the near pairs of the last selection measure the work.
+    pub fn parallel(&self) -> bool {
+        self.chunks.len() > 1
+            && self.chunks.iter().map(|c| c.near.len()).sum::<usize>() >= self.min_parallel_near
+    }
+
+    /// Run the passes on the threads from `near_pairs` near pairs on (default
+    /// [`MIN_PARALLEL_NEAR_PAIRS`]; 0 always, `usize::MAX` never), for tests and timing.
+    pub fn with_min_parallel_near_pairs(mut self, near_pairs: usize) -> Self {
+        self.min_parallel_near = near_pairs;
+        self
+    }
+
     /// A force field for `n` particles with list skin `skin`, one chunk per rayon thread.
     pub fn new(law: ContactLaw, skin: f64, n: usize) -> Self {
         let nchunks = rayon::current_num_threads().max(1);
@@ -108,6 +132,7 @@ impl<const D: usize> ForceField<D> {
             near_skin: NEAR_SKIN_FRACTION * skin,
             near_ref: BuildReference::default(),
             chunks,
+            min_parallel_near: MIN_PARALLEL_NEAR_PAIRS,
             scratch: Vec::new(),
             carried: Vec::new(),
         }
@@ -186,9 +211,12 @@ impl<const D: usize> ForceField<D> {
             images: bx.images(),
             skin,
         };
-        self.chunks
-            .par_iter_mut()
-            .for_each(|c| wide_call!(near_pairs_wide, near_pairs, c, &sel));
+        let select = |c: &mut Chunk<D>| wide_call!(near_pairs_wide, near_pairs, c, &sel);
+        if self.parallel() {
+            self.chunks.par_iter_mut().for_each(select);
+        } else {
+            self.chunks.iter_mut().for_each(select);
+        }
     }
 
     /// Install a list and history (checkpoint restart).
@@ -250,7 +278,7 @@ impl<const D: usize> ForceField<D> {
             measure,
         };
         let wide = wide_vectors();
-        self.chunks.par_iter_mut().for_each(|c| {
+        let pairs = |c: &mut Chunk<D>| {
             if wide {
                 // SAFETY: `wide_vectors` checked at run time that the CPU has AVX2 and FMA.
                 #[cfg(target_arch = "x86_64")]
@@ -260,7 +288,13 @@ impl<const D: usize> ForceField<D> {
             } else {
                 chunk_pairs::<Wide, D>(c, &inputs)
             }
-        });
+        };
+        let parallel = self.parallel();
+        if parallel {
+            self.chunks.par_iter_mut().for_each(pairs);
+        } else {
+            self.chunks.iter_mut().for_each(pairs);
+        }
         // Chunk 0 starts at row 0 and so holds a term for every particle: its buffers become
         // the particle forces (a swap, not a copy; the pair pass clears them before reuse) and
         // the other chunks are added to them.
@@ -268,7 +302,7 @@ impl<const D: usize> ForceField<D> {
         std::mem::swap(&mut p.t, &mut self.chunks[0].t);
         let chunks = &self.chunks[1..];
         if !chunks.is_empty() || kick.is_some() {
-            Self::sum_and_kick(p, chunks, kick);
+            Self::sum_and_kick(p, chunks, kick, parallel);
         }
         let mut total = ContactSums::default();
         for c in &self.chunks {
@@ -278,29 +312,37 @@ impl<const D: usize> ForceField<D> {
     }
 
     /// The closing half kick v += h f/m, ω += h T/I of velocity Verlet, alone.
-    pub fn closing_kick(p: &mut Particles<D>, h: f64) {
-        Self::sum_and_kick(p, &[], Some(h));
+    pub fn closing_kick(p: &mut Particles<D>, h: f64, parallel: bool) {
+        Self::sum_and_kick(p, &[], Some(h), parallel);
     }
 
     /// Add the chunks' forces and torques to the particles', then kick if `kick = Some(h)`.
-    fn sum_and_kick(p: &mut Particles<D>, chunks: &[Chunk<D>], kick: Option<f64>) {
+    fn sum_and_kick(p: &mut Particles<D>, chunks: &[Chunk<D>], kick: Option<f64>, parallel: bool) {
         let (inv_mass, inv_inertia) = (&p.inv_mass, &p.inv_inertia);
+        let task = |first: usize,
+                    f: &mut [SVector<f64, D>],
+                    t: &mut [Spin],
+                    v: &mut [SVector<f64, D>],
+                    w: &mut [Spin]| {
+            let r = first..first + f.len();
+            let task = SumKick {
+                first,
+                chunks,
+                inv_mass: &inv_mass[r.clone()],
+                inv_inertia: &inv_inertia[r],
+                kick,
+            };
+            wide_call!(sum_kick_wide, sum_kick, f, t, v, w, &task);
+        };
+        if !parallel {
+            return task(0, &mut p.f, &mut p.t, &mut p.v, &mut p.w);
+        }
         p.f.par_chunks_mut(PARTICLES_PER_TASK)
             .zip(p.t.par_chunks_mut(PARTICLES_PER_TASK))
             .zip(p.v.par_chunks_mut(PARTICLES_PER_TASK))
             .zip(p.w.par_chunks_mut(PARTICLES_PER_TASK))
             .enumerate()
-            .for_each(|(c, (((f, t), v), w))| {
-                let r = c * PARTICLES_PER_TASK..c * PARTICLES_PER_TASK + f.len();
-                let task = SumKick {
-                    first: r.start,
-                    chunks,
-                    inv_mass: &inv_mass[r.clone()],
-                    inv_inertia: &inv_inertia[r],
-                    kick,
-                };
-                wide_call!(sum_kick_wide, sum_kick, f, t, v, w, &task);
-            });
+            .for_each(|(c, (((f, t), v), w))| task(c * PARTICLES_PER_TASK, f, t, v, w));
     }
 }
 
