@@ -6,12 +6,12 @@ use std::path::{Path, PathBuf};
 /// An error in an input file (case or closure).
 #[derive(Debug, thiserror::Error)]
 pub enum InputError {
-    /// The file could not be read.
-    #[error("{}: cannot read: {source}", path.display())]
+    /// The file could not be read. The I/O error is part of the message, not a chained
+    /// source, so that `{:#}` (the CLI's error line) does not print it twice.
+    #[error("{}: cannot read: {reason}", path.display())]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        reason: std::io::Error,
     },
     /// TOML syntax, unknown key, unknown model or missing parameter (serde's
     /// message names the key and, for enums, the allowed values).
@@ -45,9 +45,9 @@ fn one_line(message: &str) -> String {
 
 /// Read and deserialize a TOML file, mapping every failure to [`InputError`].
 pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|source| InputError::Io {
+    let text = std::fs::read_to_string(path).map_err(|reason| InputError::Io {
         path: path.to_owned(),
-        source,
+        reason,
     })?;
     parse_toml(path, &text)
 }

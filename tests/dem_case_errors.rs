@@ -120,3 +120,15 @@ fn bundled_cases_load() {
     }
     assert_eq!(loaded, 4, "cases in {}", dir.display());
 }
+
+#[test]
+fn a_missing_case_file_is_one_line_with_the_reason_once() {
+    // The CLI prints `{:#}` (the error and its sources): the I/O reason must appear once.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("absent.toml");
+    let err = load_case(&path, &[]).expect_err("no such file");
+    let msg = format!("{:#}", anyhow::Error::from(err));
+    assert!(msg.contains("absent.toml: cannot read"), "{msg}");
+    assert_eq!(msg.matches("os error").count(), 1, "{msg}");
+    assert!(!msg.contains('\n'), "{msg}");
+}

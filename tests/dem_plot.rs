@@ -100,6 +100,10 @@ fn plots_a_run_and_names_bad_columns() {
         "{msg}"
     );
 
+    let missing = stderr(&granflow(d, &["dem", "plot", "no-such-run"]));
+    assert_eq!(missing.matches("no-such-run").count(), 1, "{missing}");
+    assert_eq!(missing.trim().lines().count(), 1, "{missing}");
+
     let labels = granflow(d, &["dem", "plot", "run", "--label", "a", "--label", "b"]);
     assert!(!labels.status.success());
     assert!(

@@ -51,9 +51,9 @@ impl Checkpoint {
         cells: usize,
         unknowns: usize,
     ) -> Result<Self, InputError> {
-        let text = std::fs::read_to_string(path).map_err(|source| InputError::Io {
+        let text = std::fs::read_to_string(path).map_err(|reason| InputError::Io {
             path: path.to_owned(),
-            source,
+            reason,
         })?;
         let c: Checkpoint = serde_json::from_str(&text).map_err(|e| InputError::Parse {
             path: path.to_owned(),

@@ -99,9 +99,9 @@ fn load_case_closure(
     if case.closure_overrides.is_empty() {
         return Ok((load_closure(path)?, path.to_owned()));
     }
-    let text = std::fs::read_to_string(path).map_err(|source| InputError::Io {
+    let text = std::fs::read_to_string(path).map_err(|reason| InputError::Io {
         path: path.to_owned(),
-        source,
+        reason,
     })?;
     let mut table: toml::Table = crate::input::parse_toml(path, &text)?;
     merge(&mut table, &case.closure_overrides);
@@ -115,9 +115,9 @@ fn load_case_closure(
         path.display(),
         case_path.display()
     );
-    std::fs::write(&effective, header + &body).map_err(|source| InputError::Io {
+    std::fs::write(&effective, header + &body).map_err(|reason| InputError::Io {
         path: effective.clone(),
-        source,
+        reason,
     })?;
     Ok((load_closure(&effective)?, effective))
 }

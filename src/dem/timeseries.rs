@@ -6,11 +6,8 @@ use std::path::{Path, PathBuf};
 /// Why a time series could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum SeriesError {
-    #[error("{path}: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    #[error("{path}: {message}")]
+    Io { path: PathBuf, message: String },
     #[error("{path}: no header row")]
     Empty { path: PathBuf },
     #[error("{path}: line {line}: {found} fields, the header has {expected}")]
@@ -90,9 +87,9 @@ impl TimeSeries {
         } else {
             path.to_owned()
         };
-        let text = std::fs::read_to_string(&file).map_err(|source| SeriesError::Io {
+        let text = std::fs::read_to_string(&file).map_err(|e| SeriesError::Io {
             path: file.clone(),
-            source,
+            message: e.to_string(),
         })?;
         Self::parse(&file, &text)
     }
