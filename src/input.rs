@@ -13,6 +13,12 @@ pub enum InputError {
         path: PathBuf,
         reason: std::io::Error,
     },
+    /// A file derived from the inputs (the effective closure of a case) could not be written.
+    #[error("{}: cannot write: {reason}", path.display())]
+    Write {
+        path: PathBuf,
+        reason: std::io::Error,
+    },
     /// TOML syntax, unknown key, unknown model or missing parameter (serde's
     /// message names the key and, for enums, the allowed values).
     #[error("{}: {message}", path.display())]

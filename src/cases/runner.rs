@@ -115,7 +115,7 @@ fn load_case_closure(
         path.display(),
         case_path.display()
     );
-    std::fs::write(&effective, header + &body).map_err(|reason| InputError::Io {
+    std::fs::write(&effective, header + &body).map_err(|reason| InputError::Write {
         path: effective.clone(),
         reason,
     })?;
