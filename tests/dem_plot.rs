@@ -100,6 +100,13 @@ fn plots_a_run_and_names_bad_columns() {
         "{msg}"
     );
 
+    std::fs::write(d.join("empty.csv"), "strain,theta\n").unwrap();
+    let empty = stderr(&granflow(
+        d,
+        &["dem", "plot", "empty.csv", "--quantity", "theta"],
+    ));
+    assert!(empty.contains("empty.csv: no samples"), "{empty}");
+
     let missing = stderr(&granflow(d, &["dem", "plot", "no-such-run"]));
     assert_eq!(missing.matches("no-such-run").count(), 1, "{missing}");
     assert_eq!(missing.trim().lines().count(), 1, "{missing}");

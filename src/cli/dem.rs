@@ -2,7 +2,7 @@
 
 use crate::dem::case::load_case;
 use crate::dem::run::{run_case, RunOptions};
-use crate::dem::timeseries::{block_means, TimeSeries};
+use crate::dem::timeseries::{binned_means, TimeSeries};
 use crate::io::plot::{write_figure, Panel, Series};
 use anyhow::bail;
 use clap::{Args, Subcommand};
@@ -66,8 +66,8 @@ pub struct BenchArgs {
     /// Case file (default: the bundled reference point).
     #[arg(default_value = "cases/dem/reference-3d.toml")]
     pub case: PathBuf,
-    /// Shear steps timed.
-    #[arg(long, default_value_t = 5000)]
+    /// Shear steps timed (at least 8, so that the summary has samples to average).
+    #[arg(long, default_value_t = 5000, value_parser = clap::value_parser!(u64).range(8..))]
     pub steps: u64,
     /// Shear steps run first and not timed, so that the timing is of the sheared steady state,
     /// as the LAMMPS peer's is (25000 = strain 5 at the reference point); 0 times the steps
@@ -149,8 +149,11 @@ fn plot(a: PlotArgs) -> anyhow::Result<()> {
             )
         });
         let x = ts.column(&a.x)?;
+        if x.is_empty() {
+            bail!("{}: no samples below the header", ts.path.display());
+        }
         for (panel, q) in panels.iter_mut().zip(&a.quantity) {
-            let (bx, by) = block_means(x, ts.column(q)?, a.block);
+            let (bx, by) = binned_means(x, ts.column(q)?, a.block);
             panel.series.push(Series {
                 label: label.clone(),
                 x: bx,
@@ -200,18 +203,20 @@ fn num(summary: &serde_json::Value, key: &str) -> f64 {
 }
 
 fn bench(a: BenchArgs) -> anyhow::Result<()> {
-    // The run must be long enough for the summary's averaging window: put the whole timed run
-    // in the window and sample rarely so measuring costs < 1 %.
+    // The run must be long enough for the summary's averaging window: put the whole run in
+    // the window and sample rarely so measuring costs < 1 %, but at least 8 times (two blocks
+    // of four samples), however short the run.
+    let total = a.warmup + a.steps;
+    let every = (total / 8).clamp(1, 1000);
     let mut sets = a.set.clone();
     sets.push("run.transient=0.0".into());
-    sets.push("run.sample_every=1000".into());
+    sets.push(format!("run.sample_every={every}"));
     sets.push("output.vtk_every=0".into());
     sets.push("output.checkpoint_every=0".into());
     let base = load_case(&a.case, &sets)?;
     let dt = base.run.dt;
-    let total = a.warmup + a.steps;
     sets.push(format!("run.duration={}", total as f64 * dt));
-    sets.push(format!("run.blocks={}", (total / 1000 / 4).max(2)));
+    sets.push(format!("run.blocks={}", (total / every / 4).max(2)));
     let case = load_case(&a.case, &sets)?;
     let all = rayon::current_num_threads();
     for threads in [1, all] {

@@ -108,10 +108,11 @@ impl TimeSeries {
     }
 }
 
-/// Means of `y` over consecutive bins of `x` of the given width, starting at the bin that holds
+/// Means of `y` over consecutive bins of `x` of the given width (by the x value, unlike
+/// [`super::average::block_means`], which splits a series into equal-count blocks), starting at the bin that holds
 /// the first sample: (bin centre, mean) for every bin with samples. A width of zero (or less)
 /// returns the samples unchanged. Samples are assumed in increasing `x`, as a time series is.
-pub fn block_means(x: &[f64], y: &[f64], width: f64) -> (Vec<f64>, Vec<f64>) {
+pub fn binned_means(x: &[f64], y: &[f64], width: f64) -> (Vec<f64>, Vec<f64>) {
     if width <= 0.0 || x.is_empty() {
         return (x.to_vec(), y.to_vec());
     }
@@ -158,12 +159,12 @@ mod tests {
     }
 
     #[test]
-    fn block_means_average_each_bin() {
+    fn binned_means_average_each_bin() {
         // Bins of width 1 from x = 0: {0.25, 0.75} → 2, {1.25} → 5, {3.5} → 7 (bin 2 empty).
-        let (x, y) = block_means(&[0.25, 0.75, 1.25, 3.5], &[1.0, 3.0, 5.0, 7.0], 1.0);
+        let (x, y) = binned_means(&[0.25, 0.75, 1.25, 3.5], &[1.0, 3.0, 5.0, 7.0], 1.0);
         assert_eq!(x, vec![0.5, 1.5, 3.5]);
         assert_eq!(y, vec![2.0, 5.0, 7.0]);
-        let (x, y) = block_means(&[0.25, 0.75], &[1.0, 3.0], 0.0);
+        let (x, y) = binned_means(&[0.25, 0.75], &[1.0, 3.0], 0.0);
         assert_eq!((x, y), (vec![0.25, 0.75], vec![1.0, 3.0]));
     }
 }
