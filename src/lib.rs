@@ -15,5 +15,6 @@ pub mod closures;
 pub mod dem;
 pub mod fv;
 pub mod input;
+pub mod interrupt;
 pub mod io;
 pub mod provenance;
