@@ -1,13 +1,15 @@
 //! Solve time of the steady 1D column against cell count (issue 4, "Speed").
 //! Run: `cargo bench --bench fv_column` (release profile); prints a table and
-//! writes validation/fv/bench.csv. Each entry is the median of 5 solves,
-//! from the case's own initial guess, through the same runner code as `granflow run`
-//! minus the file output.
+//! writes validation/fv/bench.csv. Each entry is the median of 5 solves (one
+//! above 1600 cells), from the case's own start, through the same set-up and
+//! pure solve as `granflow run` minus the file output.
 
 use granflow::cases::file::CaseFile;
-use granflow::cases::{chute, shear_cell};
+use granflow::cases::runner::{solve, Resume, Tracker};
+use granflow::cases::setup::{self, CaseInput};
+use granflow::cases::summary::Status;
 use granflow::closures::load_closure;
-use granflow::fv::solver::{solve_sequenced, SteadyParams};
+use granflow::fv::column::solver::{Flow, SteadyParams};
 use granflow::io::plot::{write_figure, Panel, Series};
 use std::io::Write;
 use std::path::Path;
@@ -20,6 +22,7 @@ fn main() {
         "cases/chute/garzo-dufty.toml",
         "cases/chute/chialvo-sundaresan.toml",
         "cases/shear-cell/couette-gravity.toml",
+        "cases/shear-cell/couette-adiabatic.toml",
     ];
     let mut csv = String::from("case,cells,iterations,median_seconds,status\n");
     let mut series = Vec::new();
@@ -35,57 +38,64 @@ fn main() {
                 .to_owned(),
             ..Series::default()
         };
-        for cells in [50, 100, 200, 400, 800, 1600] {
+        for cells in [50, 100, 200, 400, 800, 1600, 10_000, 100_000] {
             let path = root.join(case_path);
             let case = CaseFile::load(&path, &[format!("grid.cells={cells}")]).unwrap();
-            let closure = load_closure(&case.closure_path(&path)).unwrap();
-            let c = closure.as_ref();
-            let rheology_phi =
-                (c.kind() == granflow::closures::ClosureKind::Rheology).then_some(0.6);
-            let (col, dt) = match (&case.chute, &case.couette) {
-                (Some(s), _) => (
-                    chute::column(s, &case.grid, c, rheology_phi),
-                    chute::time_scale(s, c),
-                ),
-                (_, Some(s)) => (
-                    shear_cell::column(s, &case.grid, c, rheology_phi),
-                    shear_cell::time_scale(s),
-                ),
-                _ => unreachable!(),
+            let closure_file = case.closure_path(&path);
+            let closure = load_closure(&closure_file).unwrap();
+            let input = CaseInput {
+                case: &case,
+                case_path: &path,
+                closure: closure.as_ref(),
+                closure_file: &closure_file,
             };
+            let problem = setup::for_case(&case).problem(&input).unwrap();
             let params = SteadyParams {
                 tolerance: case.solver.tolerance,
                 max_iterations: case.solver.max_iterations,
-                dt_initial: case.solver.dt_fraction * dt,
+                dt_initial: case.solver.dt_fraction * problem.time_scale(),
                 ..SteadyParams::default()
             };
             let mut times = Vec::new();
             let mut status = String::from("steady");
             let mut iterations = 0;
-            for _ in 0..5 {
+            // Five repetitions up to 1600 cells, one above (each takes seconds).
+            let repeats = if cells > 1600 { 1 } else { 5 };
+            for _ in 0..repeats {
                 let t = Instant::now();
-                let mut x = col.initial_guess();
-                match solve_sequenced(&col, &mut x, 1.0, &params, &mut |_| {}) {
-                    Ok((info, _)) => iterations = info.iterations,
-                    Err(e) => {
-                        iterations = e.history().len().saturating_sub(1);
-                        status = "no steady state".into();
-                    }
+                let start = Resume {
+                    state: problem.start(case.solver.start),
+                    at: Tracker {
+                        iteration: 0,
+                        pseudo_time: 0.0,
+                        dt: params.dt_initial,
+                        stage: 0,
+                        residual: f64::NAN,
+                    },
+                    history: Vec::new(),
+                };
+                let s = solve(
+                    problem.as_ref(),
+                    &params,
+                    start,
+                    &mut |_| Flow::Continue(()),
+                );
+                iterations = s.at.iteration;
+                if s.status != Status::Steady {
+                    status = "no steady state".into();
                 }
                 times.push(t.elapsed().as_secs_f64());
             }
             times.sort_by(f64::total_cmp);
+            let median = times[times.len() / 2];
             println!(
                 "{:<40} {:>6} {:>6} {:>12.4e} {status}",
-                case_path, cells, iterations, times[2]
+                case_path, cells, iterations, median
             );
-            csv += &format!(
-                "{case_path},{cells},{iterations},{:.6e},{status}\n",
-                times[2]
-            );
+            csv += &format!("{case_path},{cells},{iterations},{median:.6e},{status}\n");
             if status == "steady" {
                 curve.x.push(cells as f64);
-                curve.y.push(times[2]);
+                curve.y.push(median);
             }
         }
         series.push(curve);

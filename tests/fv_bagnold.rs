@@ -3,8 +3,8 @@
 
 use granflow::closures::load_closure;
 use granflow::fv::boundary::{EnergyBc, SlipBc, TopBc, WallBc};
+use granflow::fv::column::solver::{solve_steady, SteadyParams};
 use granflow::fv::column::{Column, Profile};
-use granflow::fv::solver::{solve_steady, SteadyParams};
 use std::path::Path;
 
 /// closures/mu-i-glass-beads.toml (Jop, Forterre & Pouliquen 2005): μ_s = tan 20.9°,
@@ -45,7 +45,10 @@ fn bagnold_error(n: usize) -> (f64, f64) {
     for i in 0..n {
         x[3 * i] *= 0.9;
     }
-    let info = solve_steady(&col, &mut x, 1.0, &SteadyParams::default(), &mut |_| {}).unwrap();
+    let info = solve_steady(&col, &mut x, 1.0, &SteadyParams::default(), &mut |_| {
+        std::ops::ControlFlow::Continue(())
+    })
+    .unwrap();
     assert!(info.residual < 1e-9 && info.iterations > 5, "{info:?}");
     let mut prof = Profile::default();
     col.profile(&x, &mut prof);

@@ -2,7 +2,7 @@
 //! through the files it writes, the VTK series read back, and bad case files
 //! giving one-line errors that name the file, the key and the range.
 
-use granflow::cases::runner::{run_case, RunOptions};
+use granflow::cases::runner::{run_case, RunOptions, RunOutcome};
 use std::path::{Path, PathBuf};
 use vtkio::model::{Attribute, DataSet, Vtk};
 
@@ -31,6 +31,11 @@ fn read_profile(dir: &Path) -> Vec<[f64; 4]> {
             [v[0], v[1], v[2], v[3]]
         })
         .collect()
+}
+
+/// The typed summary as the JSON it is written as.
+fn json(o: &RunOutcome) -> serde_json::Value {
+    serde_json::to_value(&o.summary).unwrap()
 }
 
 fn read_summary(dir: &Path) -> serde_json::Value {
@@ -122,7 +127,7 @@ fn dilatant_mu_i_chute_is_uniform_at_phi_of_i_theta() {
             "cell {k}: φ = {phi}, want {want}"
         );
     }
-    let err = outcome.summary["checks"]["bagnold"]["max_relative_error"]
+    let err = json(&outcome)["checks"]["bagnold"]["max_relative_error"]
         .as_f64()
         .unwrap();
     // 4.8e-5 for the incompressible layer at 100 cells; the top cell's denser φ adds to it
@@ -139,7 +144,7 @@ fn dilatant_mu_i_couette_is_homogeneous_and_overrides_reach_the_closure() {
     )
     .unwrap();
     assert!(outcome.failure.is_none(), "{:?}", outcome.failure);
-    let h = &outcome.summary["checks"]["homogeneous_shear"];
+    let h = &json(&outcome)["checks"]["homogeneous_shear"];
     // Exact: homogeneous shear at φ = 0.58, γ̇ = 0.1 (closures::simple_shear through φ(I)):
     // I = 0.1, p = 1, τ = μ(0.1) p.
     assert!(
@@ -159,7 +164,7 @@ fn dilatant_mu_i_couette_is_homogeneous_and_overrides_reach_the_closure() {
     let used = std::fs::read_to_string(dir.path().join("closure.toml")).unwrap();
     assert!(used.contains("rho_s = 1.0"), "{used}");
     assert_eq!(
-        outcome.summary["closure"]["parameters"]["material"]["d"],
+        json(&outcome)["closure"]["parameters"]["material"]["d"],
         1.0
     );
 }

@@ -5,8 +5,8 @@
 use granflow::cases::chute;
 use granflow::cases::file::CaseFile;
 use granflow::closures::{load_closure, Closure};
+use granflow::fv::column::solver::{solve_steady, SteadyParams};
 use granflow::fv::column::{Column, Profile, F, T, U, VARS};
-use granflow::fv::solver::{solve_steady, SteadyParams};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -27,8 +27,10 @@ fn chialvo_sundaresan_chute_converges_on_every_grid_and_under_refinement() {
         let col = column(closure.as_ref(), n);
         let mut x = col.initial_guess();
         let t = Instant::now();
-        let info = solve_steady(&col, &mut x, 1.0, &SteadyParams::default(), &mut |_| {})
-            .unwrap_or_else(|e| panic!("{n} cells: {e}"));
+        let info = solve_steady(&col, &mut x, 1.0, &SteadyParams::default(), &mut |_| {
+            std::ops::ControlFlow::Continue(())
+        })
+        .unwrap_or_else(|e| panic!("{n} cells: {e}"));
         eprintln!(
             "{n} cells: {} iterations, residual {:.2e}, {:.3} s",
             info.iterations,
@@ -90,7 +92,7 @@ fn grid_sequencing_recovers_a_solve_trapped_on_a_closure_kink() {
     // iteration stagnates (or its pseudo-time step collapses). The 50-cell solution, carried over, starts on the right
     // side of the kink: a steady state with the top cell at φ = 0.4889 (found from 50, 200
     // and 400 cells alike).
-    use granflow::fv::solver::{solve_sequenced, SteadyError};
+    use granflow::fv::column::solver::{solve_sequenced, SteadyError};
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/chute/garzo-dufty.toml");
     let case = CaseFile::load(&path, &[]).unwrap();
     let closure =
@@ -104,7 +106,9 @@ fn grid_sequencing_recovers_a_solve_trapped_on_a_closure_kink() {
     );
     let params = SteadyParams::default();
     let mut x = col.initial_guess();
-    let direct = solve_steady(&col, &mut x, 1.0, &params, &mut |_| {});
+    let direct = solve_steady(&col, &mut x, 1.0, &params, &mut |_| {
+        std::ops::ControlFlow::Continue(())
+    });
     assert!(
         matches!(
             direct,
@@ -114,7 +118,10 @@ fn grid_sequencing_recovers_a_solve_trapped_on_a_closure_kink() {
         direct.map(|i| i.iterations)
     );
     let mut x = col.initial_guess();
-    let (info, levels) = solve_sequenced(&col, &mut x, 1.0, &params, &mut |_| {}).unwrap();
+    let (info, levels) = solve_sequenced(&col, &mut x, 1.0, &params, &mut |_| {
+        std::ops::ControlFlow::Continue(())
+    })
+    .unwrap();
     assert!(info.residual < 1e-9 && levels >= 1, "{info:?} {levels}");
     let top = x[VARS * 99 + F];
     assert!((top - 0.48889).abs() < 1e-4, "top φ {top}");

@@ -3,8 +3,8 @@
 
 use granflow::closures::{load_closure, simple_shear, Closure};
 use granflow::fv::boundary::{EnergyBc, SlipBc, TopBc, WallBc};
+use granflow::fv::column::solver::{solve_steady, SteadyParams};
 use granflow::fv::column::{Column, Profile, F, T, U, VARS};
-use granflow::fv::solver::{solve_steady, SteadyParams};
 use std::path::Path;
 
 fn closure(name: &str) -> Box<dyn Closure> {
@@ -71,8 +71,10 @@ fn adiabatic_couette_reproduces_homogeneous_shear_from_a_perturbed_start() {
             tolerance: 1e-12,
             ..SteadyParams::default()
         };
-        let info = solve_steady(&col, &mut x, 1.0, &params, &mut |_| {})
-            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let info = solve_steady(&col, &mut x, 1.0, &params, &mut |_| {
+            std::ops::ControlFlow::Continue(())
+        })
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
         let mut p = Profile::default();
         col.profile(&x, &mut p);
         // Exact: with no-slip walls and zero wall heat flux the homogeneous state solves the
@@ -122,7 +124,9 @@ fn closure_driving_phi_to_phi_c_does_not_blow_up() {
             energy,
         );
         let mut x = col.initial_guess();
-        let result = solve_steady(&col, &mut x, 1.0, &SteadyParams::default(), &mut |_| {});
+        let result = solve_steady(&col, &mut x, 1.0, &SteadyParams::default(), &mut |_| {
+            std::ops::ControlFlow::Continue(())
+        });
         assert!(
             x.iter().all(|v| v.is_finite()),
             "non-finite state: {result:?}"
@@ -168,7 +172,10 @@ fn chute_column_conserves_mass_to_round_off() {
     };
     let mut x = col.initial_guess();
     let x0 = x.clone();
-    let info = solve_steady(&col, &mut x, 1.0, &SteadyParams::default(), &mut |_| {}).unwrap();
+    let info = solve_steady(&col, &mut x, 1.0, &SteadyParams::default(), &mut |_| {
+        std::ops::ControlFlow::Continue(())
+    })
+    .unwrap();
     assert!(info.residual < 1e-9);
     assert!(
         (0..n).any(|i| (x[VARS * i + F] - x0[VARS * i + F]).abs() > 1e-3),

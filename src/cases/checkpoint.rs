@@ -5,6 +5,7 @@
 //! on disk is always complete.
 
 use crate::input::InputError;
+use crate::io::paths::{write_file, WriteError};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -30,17 +31,48 @@ pub struct Checkpoint {
     pub residual: f64,
     /// The solver's state vector (u, Θ, φ per cell; the top pressure of a confined cell last).
     pub state: Vec<f64>,
+    /// Scaled residual history up to `state` (a restart appends to it).
+    #[serde(default)]
+    pub history: Vec<f64>,
+    /// VTK snapshots written so far, beside the checkpoint (a restart into the same
+    /// folder continues their numbering and the `.pvd` series).
+    #[serde(default)]
+    pub snapshots: Vec<SnapshotEntry>,
     /// Who wrote it (granflow version, command line, time).
     pub provenance: serde_json::Value,
 }
 
+/// One VTK snapshot of a run: its iteration and file name (relative to the run folder).
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SnapshotEntry {
+    pub iteration: usize,
+    pub file: String,
+}
+
 impl Checkpoint {
+    /// Whether the checkpoint can be resumed from: a finite state, residual and
+    /// positive step (a diverged state is never written over a good one).
+    pub fn is_restartable(&self) -> bool {
+        self.dt > 0.0
+            && self.dt.is_finite()
+            && self.residual.is_finite()
+            && self.pseudo_time.is_finite()
+            && self.state.iter().all(|v| v.is_finite())
+    }
+
     /// Write atomically (temporary file, then rename).
-    pub fn write(&self, path: &Path) -> anyhow::Result<()> {
+    pub fn write(&self, path: &Path) -> Result<(), WriteError> {
         let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, serde_json::to_string(self)?)?;
-        std::fs::rename(&tmp, path)?;
-        Ok(())
+        let text = serde_json::to_string(self).map_err(|e| WriteError {
+            path: tmp.clone(),
+            reason: std::io::Error::other(e),
+        })?;
+        write_file(&tmp, text)?;
+        std::fs::rename(&tmp, path).map_err(|reason| WriteError {
+            path: path.to_owned(),
+            reason,
+        })
     }
 
     /// Read a checkpoint and check that it belongs to this case, closure and grid.
@@ -89,11 +121,11 @@ impl Checkpoint {
                 format!("the case's grid.cells = {cells} ({unknowns} unknowns)"),
             ));
         }
-        if !(c.dt > 0.0 && c.dt.is_finite()) || c.state.iter().any(|v| !v.is_finite()) {
+        if !c.is_restartable() {
             return Err(mismatch(
                 "dt/state",
-                format!("dt = {}", c.dt),
-                "a positive, finite dt and a finite state".to_owned(),
+                format!("dt = {}, residual = {}", c.dt, c.residual),
+                "a positive, finite dt, a finite residual and a finite state".to_owned(),
             ));
         }
         Ok(c)

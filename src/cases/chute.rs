@@ -8,10 +8,64 @@
 //! condition is the one whose solution converges under refinement here.
 
 use crate::cases::cell_masses;
+use crate::cases::column::{rheology_phi, ColumnChecks, ColumnProblem};
 use crate::cases::file::{ChuteSpec, GridSpec};
-use crate::closures::Closure;
-use crate::fv::boundary::TopBc;
-use crate::fv::column::Column;
+use crate::cases::setup::{CaseInput, Problem, Setup};
+use crate::cases::summary::{BagnoldCheck, Checks};
+use crate::closures::{Closure, ClosureKind};
+use crate::fv::boundary::{SlipBc, TopBc};
+use crate::fv::column::{Column, Profile};
+use crate::input::InputError;
+
+impl Setup for ChuteSpec {
+    fn table(&self) -> &'static str {
+        "chute"
+    }
+    fn problem<'a>(&'a self, input: &CaseInput<'a>) -> Result<Box<dyn Problem + 'a>, InputError> {
+        let phi = rheology_phi(input, self.rheology_phi, "chute.rheology_phi")?;
+        let col = column(self, &input.case.grid, input.closure, phi);
+        Ok(Box::new(ColumnProblem::new(
+            input,
+            col,
+            time_scale(self, input.closure),
+            self.mass_per_area,
+            ("chute.base.slip", "chute.rheology_phi"),
+            self,
+        )?))
+    }
+}
+
+impl ColumnChecks for ChuteSpec {
+    /// The Bagnold profile of a μ(I) chute on a no-slip base.
+    fn checks(&self, col: &Column<'_>, prof: &Profile) -> Checks {
+        let n = col.cells();
+        // The fixed φ of an incompressible rheology, or the (uniform, since I = I_θ) φ(I) of a
+        // dilatant one.
+        let rheology_phi = col.phi_rheology.or_else(|| {
+            (col.closure.kind() == ClosureKind::Rheology)
+                .then(|| prof.phi.iter().sum::<f64>() / n as f64)
+        });
+        let (Some(phi), SlipBc::NoSlip) = (rheology_phi, self.base.slip) else {
+            return Checks::default();
+        };
+        let Some(b) = Bagnold::for_column(col, phi) else {
+            return Checks::default();
+        };
+        let scale = b.velocity(b.depth);
+        let err = (0..n)
+            .map(|i| (prof.u[i] - b.velocity(prof.z[i])).abs())
+            .fold(0.0, f64::max)
+            / scale;
+        Checks {
+            bagnold: Some(BagnoldCheck {
+                exact: b,
+                surface_velocity_exact: scale,
+                max_relative_error: err,
+            }),
+            ..Checks::default()
+        }
+    }
+}
 
 /// The column of a chute case.
 pub fn column<'a>(

@@ -1,14 +1,20 @@
 //! Process cases on the finite-volume solver: the case-file format ([`file`]),
-//! the chute ([`chute`]) and plane Couette shear-cell ([`shear_cell`]) set-ups,
-//! the run driver ([`runner`]), its output files ([`output`]) and restart
-//! checkpoints ([`checkpoint`]).
+//! the case kinds as [`setup::Setup`]s — the chute ([`chute`]) and plane Couette
+//! shear-cell ([`shear_cell`]) columns, sharing [`column`] — the run driver
+//! ([`runner`]: load, a pure solve, the writer), the run folder ([`writer`],
+//! [`output`]), its typed summary ([`summary`]) and restart checkpoints
+//! ([`checkpoint`]).
 
 pub mod checkpoint;
 pub mod chute;
+pub mod column;
 pub mod file;
 pub mod output;
 pub mod runner;
+pub mod setup;
 pub mod shear_cell;
+pub mod summary;
+pub mod writer;
 
 use crate::fv::mesh::Axis;
 

@@ -3,10 +3,66 @@
 //! (spec continuum.md "Shear cell").
 
 use crate::cases::cell_masses;
+use crate::cases::column::{rheology_phi, ColumnChecks, ColumnProblem};
 use crate::cases::file::{CouetteSpec, GridSpec};
-use crate::closures::Closure;
+use crate::cases::setup::{CaseInput, Problem, Setup};
+use crate::cases::summary::{Checks, HomogeneousShearCheck};
+use crate::closures::{simple_shear, Closure};
 use crate::fv::boundary::{TopBc, WallBc};
-use crate::fv::column::Column;
+use crate::fv::column::{Column, Profile};
+use crate::input::InputError;
+
+impl Setup for CouetteSpec {
+    fn table(&self) -> &'static str {
+        "couette"
+    }
+    fn problem<'a>(&'a self, input: &CaseInput<'a>) -> Result<Box<dyn Problem + 'a>, InputError> {
+        let phi = rheology_phi(input, self.rheology_phi, "couette.rheology_phi")?;
+        let col = column(self, &input.case.grid, input.closure, phi);
+        Ok(Box::new(ColumnProblem::new(
+            input,
+            col,
+            time_scale(self),
+            self.mass_per_area,
+            ("couette.slip", "couette.rheology_phi"),
+            self,
+        )?))
+    }
+}
+
+impl ColumnChecks for CouetteSpec {
+    /// Homogeneous simple shear, the exact solution of a cell without gravity.
+    fn checks(&self, col: &Column<'_>, prof: &Profile) -> Checks {
+        if self.gravity != 0.0 {
+            return Checks::default();
+        }
+        let phi = mean_phi(self, col.closure);
+        let gamma = shear_rate(self);
+        let check = match simple_shear::at_phi(col.closure, phi, gamma) {
+            Ok(s) => {
+                let m = col.closure.material();
+                let stress = m.rho_s * (gamma * m.d).powi(2);
+                let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+                let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(f64::MIN_POSITIVE);
+                let theta = s.theta_star.map(|t| t * (gamma * m.d).powi(2));
+                HomogeneousShearCheck::Compared {
+                    reference: s,
+                    theta_relative_error: theta.map(|t| rel(mean(&prof.theta), t)),
+                    pressure_relative_error: rel(mean(&prof.p), s.p_star * stress),
+                    shear_stress_relative_error: rel(mean(&prof.tau), s.tau_star * stress),
+                    phi_max_deviation: prof.phi.iter().map(|p| (p - phi).abs()).fold(0.0, f64::max),
+                }
+            }
+            Err(e) => HomogeneousShearCheck::Failed {
+                error: e.to_string(),
+            },
+        };
+        Checks {
+            homogeneous_shear: Some(check),
+            ..Checks::default()
+        }
+    }
+}
 
 /// The column of a Couette case.
 pub fn column<'a>(

@@ -3,10 +3,11 @@
 
 use crate::cases::output::ProfileTable;
 use crate::cases::runner::{run_case, RunOptions, RunOutcome};
+use crate::io::paths;
 use crate::io::plot::{write_figure, Panel, Series};
 use crate::provenance::Provenance;
 use clap::Args;
-use std::io::Write;
+use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Args)]
@@ -72,19 +73,40 @@ fn report(o: &RunOutcome, out: &Path) {
         "{} / {}: {} after {} iterations, scaled residual {:.2e}, {:.3} s; mass balance error {:.1e}; wrote {}",
         o.case,
         o.closure,
-        s["status"].as_str().unwrap_or("?"),
-        s["iterations"],
-        s["final_residual"].as_f64().unwrap_or(f64::NAN),
-        s["wall_time_s"].as_f64().unwrap_or(f64::NAN),
-        s["mass_balance"]["relative_error"].as_f64().unwrap_or(f64::NAN),
+        s.status.as_str(),
+        s.iterations,
+        s.final_residual,
+        s.wall_time_s,
+        s.mass_balance.relative_error,
         out.display()
     );
 }
 
+/// One closure's line of compare.json.
+#[derive(Debug, Serialize)]
+struct CompareRun {
+    closure_file: PathBuf,
+    /// The closure's name (`None` when its files could not be loaded).
+    closure: Option<String>,
+    /// "steady", "no steady state" or "input error".
+    status: &'static str,
+    message: Option<String>,
+    iterations: Option<usize>,
+    final_residual: Option<f64>,
+    wall_time_s: Option<f64>,
+}
+
+#[derive(Debug, Serialize)]
+struct CompareRecord<'a> {
+    case: &'a Path,
+    runs: &'a [CompareRun],
+    provenance: Provenance,
+}
+
 pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
-    std::fs::create_dir_all(&a.out)?;
+    paths::create_dir(&a.out)?;
     let mut done: Vec<(String, ProfileTable)> = Vec::new();
-    let mut statuses = Vec::new();
+    let mut runs = Vec::new();
     for (k, closure) in a.closures.iter().enumerate() {
         let stem = closure
             .file_stem()
@@ -102,6 +124,7 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
             },
         ) {
             Ok(o) => o,
+            Err(e) if e.is::<crate::interrupt::Interrupted>() => return Err(e),
             Err(e) => {
                 // A closure that cannot run this case (e.g. a rheology on a Johnson–Jackson
                 // wall) is reported and skipped; the others still run.
@@ -110,48 +133,55 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
                     a.case.display(),
                     closure.display()
                 );
-                statuses.push(serde_json::json!({ "closure_file": closure, "status": "error", "message": format!("{e:#}") }));
+                runs.push(CompareRun {
+                    closure_file: closure.clone(),
+                    closure: None,
+                    status: "input error",
+                    message: Some(format!("{e:#}")),
+                    iterations: None,
+                    final_residual: None,
+                    wall_time_s: None,
+                });
                 continue;
             }
         };
         report(&outcome, &out);
-        statuses.push(serde_json::json!({
-            "closure_file": closure,
-            "closure": outcome.closure,
-            "status": outcome.summary["status"],
-            "message": outcome.failure,
-            "iterations": outcome.summary["iterations"],
-            "final_residual": outcome.summary["final_residual"],
-            "wall_time_s": outcome.summary["wall_time_s"],
-        }));
+        let s = &outcome.summary;
+        runs.push(CompareRun {
+            closure_file: closure.clone(),
+            closure: Some(outcome.closure.clone()),
+            status: s.status.as_str(),
+            message: outcome.failure.clone(),
+            iterations: Some(s.iterations),
+            final_residual: Some(s.final_residual),
+            wall_time_s: Some(s.wall_time_s),
+        });
         if outcome.failure.is_none() {
             done.push((outcome.closure, outcome.table));
         }
     }
     let provenance = Provenance::now();
-    let mut f = std::io::BufWriter::new(std::fs::File::create(a.out.join("compare.csv"))?);
-    writeln!(
-        f,
-        "# {} {}",
+    let mut csv = format!(
+        "# {} {}\nclosure,z,phi,u,theta,p,tau,I,mu_eff\n",
         provenance.program,
         provenance.command.join(" ")
-    )?;
-    writeln!(f, "closure,z,phi,u,theta,p,tau,I,mu_eff")?;
+    );
     for (name, t) in &done {
         for i in 0..t.z.len() {
-            writeln!(
-                f,
-                "\"{name}\",{:.8e},{:.8e},{:.8e},{:.8e},{:.8e},{:.8e},{:.8e},{:.8e}",
+            csv += &format!(
+                "\"{name}\",{:.8e},{:.8e},{:.8e},{:.8e},{:.8e},{:.8e},{:.8e},{:.8e}\n",
                 t.z[i], t.phi[i], t.u[i], t.theta[i], t.p[i], t.tau[i], t.inertial[i], t.mu_eff[i]
-            )?;
+            );
         }
     }
-    f.flush()?;
-    std::fs::write(
-        a.out.join("compare.json"),
-        serde_json::to_string_pretty(
-            &serde_json::json!({ "case": a.case, "runs": statuses, "provenance": provenance }),
-        )?,
+    paths::write_file(&a.out.join("compare.csv"), csv)?;
+    paths::write_file(
+        &a.out.join("compare.json"),
+        serde_json::to_string_pretty(&CompareRecord {
+            case: &a.case,
+            runs: &runs,
+            provenance,
+        })?,
     )?;
     let panel = |title: &str, x_label: &str, pick: fn(&ProfileTable) -> &Vec<f64>| Panel {
         title: title.to_owned(),
@@ -179,28 +209,31 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
             write_figure(&a.out.join(format!("compare.{ext}")), &title, &panels)?;
         }
     }
-    let failed: Vec<String> = statuses
-        .iter()
-        .filter(|s| s["message"].is_string())
-        .map(|s| {
-            format!(
-                "{}: {}",
-                s["closure"]
-                    .as_str()
-                    .or(s["closure_file"].as_str())
-                    .unwrap_or(""),
-                s["message"].as_str().unwrap_or("")
-            )
-        })
-        .collect();
     eprintln!(
         "compare: {} of {} closures reached a steady state; wrote {}",
         done.len(),
         a.closures.len(),
         a.out.display()
     );
-    for f in &failed {
-        eprintln!("  no steady state — {f}");
+    for r in runs.iter().filter(|r| r.status != "steady") {
+        let name = r
+            .closure
+            .clone()
+            .unwrap_or_else(|| r.closure_file.display().to_string());
+        eprintln!(
+            "  {} — {name}: {}",
+            r.status,
+            r.message.as_deref().unwrap_or("")
+        );
+    }
+    if done.is_empty() {
+        let inputs = runs.iter().filter(|r| r.status == "input error").count();
+        anyhow::bail!(
+            "compare: none of the {} closures reached a steady state ({inputs} input errors, {} without a steady state); see {}",
+            runs.len(),
+            runs.len() - inputs,
+            a.out.join("compare.json").display()
+        );
     }
     Ok(())
 }

@@ -17,7 +17,7 @@
 //! Convergence: the scaled residual ‖R‖ = max_i |R_i|/S_i, where S_i is the sum
 //! of the magnitudes of the terms of row i, falls below `tolerance`.
 
-use crate::fv::column::{Column, Profile, Residual, F, PHI_FLOOR, T, VARS};
+use super::{Column, Profile, Residual, F, PHI_FLOOR, T, VARS};
 use crate::fv::linear::{Assembly, LinearError};
 
 /// Parameters of the steady solve.
@@ -91,6 +91,14 @@ pub enum SteadyError {
         iteration: usize,
         #[source]
         source: LinearError,
+        history: Vec<f64>,
+    },
+    /// The observer asked to stop (an interrupt) after accepting `iteration`.
+    #[error("stopped at iteration {iteration} (scaled residual {residual:.3e})")]
+    Stopped {
+        iteration: usize,
+        residual: f64,
+        history: Vec<f64>,
     },
 }
 
@@ -100,8 +108,9 @@ impl SteadyError {
         match self {
             SteadyError::NoConvergence { history, .. }
             | SteadyError::IterationLimit { history, .. }
-            | SteadyError::Stalled { history, .. } => history,
-            SteadyError::Linear { .. } => &[],
+            | SteadyError::Stalled { history, .. }
+            | SteadyError::Linear { history, .. }
+            | SteadyError::Stopped { history, .. } => history,
         }
     }
 }
@@ -115,6 +124,8 @@ pub struct Progress<'a> {
     /// restart needs).
     pub dt: f64,
     pub state: &'a [f64],
+    /// Scaled residual history of this solve so far, ending with `residual`.
+    pub history: &'a [f64],
 }
 
 /// Relative finite-difference step (√ε, Dennis & Schnabel §5.4).
@@ -198,14 +209,18 @@ pub fn diagnose(col: &Column<'_>, x: &[f64]) -> String {
     parts.join("; ")
 }
 
+/// What an observer tells the solve after an accepted iteration: go on, or stop
+/// with [`SteadyError::Stopped`] (e.g. on Ctrl-C, [`crate::interrupt::requested`]).
+pub type Flow = std::ops::ControlFlow<()>;
+
 /// Solve `col` for its steady state, starting from (and overwriting) `x`.
-/// `theta_ref` sets the Θ floor. `observe` sees each accepted iteration.
+/// `theta_ref` sets the Θ floor. `observe` sees each accepted iteration and may stop the solve.
 pub fn solve_steady(
     col: &Column<'_>,
     x: &mut [f64],
     theta_ref: f64,
     params: &SteadyParams,
-    observe: &mut dyn FnMut(&Progress<'_>),
+    observe: &mut dyn FnMut(&Progress<'_>) -> Flow,
 ) -> Result<SteadyInfo, SteadyError> {
     let m = col.unknowns();
     let mut w = Work {
@@ -238,10 +253,16 @@ pub fn solve_steady(
         jacobian(col, x, &x_old, dt, &mut w);
         // Solve (D J) δ = −D R with the steady+transient residual R at x (= x_old).
         let rhs: Vec<f64> = w.r.iter().zip(&w.s).map(|(r, s)| -r / s).collect();
-        let delta = w
-            .jac
-            .solve(&rhs)
-            .map_err(|source| SteadyError::Linear { iteration, source })?;
+        let delta = match w.jac.solve(&rhs) {
+            Ok(d) => d,
+            Err(source) => {
+                return Err(SteadyError::Linear {
+                    iteration,
+                    source,
+                    history,
+                })
+            }
+        };
         let alpha = step_limit(col, x, &delta);
         for k in 0..m {
             trial[k] = x[k] + alpha * delta[k];
@@ -281,12 +302,14 @@ pub fn solve_steady(
         if history.len() > STAGNATION_WINDOW {
             let past = history[history.len() - 1 - STAGNATION_WINDOW];
             if norm > 0.999 * past && norm > params.tolerance {
-                observe(&Progress {
+                // The run ends here either way: a stop request changes nothing.
+                let _ = observe(&Progress {
                     iteration,
                     residual: norm,
                     pseudo_time: time,
                     dt,
                     state: x,
+                    history: &history,
                 });
                 return Err(SteadyError::NoConvergence {
                     iterations: iteration,
@@ -300,13 +323,22 @@ pub fn solve_steady(
                 });
             }
         }
-        observe(&Progress {
+        if observe(&Progress {
             iteration,
             residual: norm,
             pseudo_time: time,
             dt,
             state: x,
-        });
+            history: &history,
+        })
+        .is_break()
+        {
+            return Err(SteadyError::Stopped {
+                iteration,
+                residual: norm,
+                history,
+            });
+        }
     }
     if norm < params.tolerance {
         return Ok(SteadyInfo {
@@ -343,13 +375,16 @@ pub fn solve_sequenced(
     x: &mut [f64],
     theta_ref: f64,
     params: &SteadyParams,
-    observe: &mut dyn FnMut(&Progress<'_>),
+    observe: &mut dyn FnMut(&Progress<'_>) -> Flow,
 ) -> Result<(SteadyInfo, usize), SteadyError> {
     let start = x.to_vec();
     let direct = match solve_steady(col, x, theta_ref, params, observe) {
         Ok(info) => return Ok((info, 0)),
-        // The user's cap (e.g. a run to be resumed from its checkpoint) is not a failure.
-        Err(e @ SteadyError::IterationLimit { .. }) => return Err(e),
+        // The user's cap (e.g. a run to be resumed from its checkpoint) and a stop request
+        // are not failures to retry.
+        Err(e @ (SteadyError::IterationLimit { .. } | SteadyError::Stopped { .. })) => {
+            return Err(e)
+        }
         Err(e) => e,
     };
     if col.cells() < 2 * SEQUENCING_MIN_CELLS {
@@ -357,13 +392,16 @@ pub fn solve_sequenced(
     }
     let coarse = col.coarsened();
     let mut y = coarse.interpolate_from(col, &start);
-    let Ok((_, levels)) = solve_sequenced(&coarse, &mut y, theta_ref, params, &mut |_| {}) else {
+    let Ok((_, levels)) = solve_sequenced(&coarse, &mut y, theta_ref, params, &mut |_| {
+        Flow::Continue(())
+    }) else {
         return Err(direct);
     };
     let failed = x.to_vec();
     x.copy_from_slice(&col.interpolate_from(&coarse, &y));
     match solve_steady(col, x, theta_ref, params, observe) {
         Ok(info) => Ok((info, levels + 1)),
+        Err(e @ SteadyError::Stopped { .. }) => Err(e),
         Err(_) => {
             x.copy_from_slice(&failed);
             Err(direct)

@@ -23,6 +23,8 @@
 //! energy row is Θ = Θ_alg(φ, γ̇); for [`ClosureKind::Rheology`] (μ(I)) Θ ≡ 0 and
 //! φ is the case's fixed solids fraction, p is the hydrostatic field.
 
+pub mod solver;
+
 use crate::closures::{Closure, ClosureKind, LocalState, Response};
 use crate::fv::boundary::{jj_energy_flux, jj_slip_coefficient, EnergyBc, SlipBc, TopBc, WallBc};
 use crate::fv::discretise::face_diffusivity;

@@ -1,0 +1,106 @@
+//! Case kinds. Each set-up table of a case file (`[chute]`, `[couette]`, …) is a
+//! [`Setup`]: it checks itself against the closure and builds the [`Problem`]
+//! the runner solves. The runner ([`crate::cases::runner`]) only sees these two
+//! traits, so a new case kind (the 2D sidewall chute, the hopper) is one new file
+//! implementing them, one optional table in [`CaseFile`] and one line in
+//! [`for_case`].
+
+use crate::cases::column::ColumnFields;
+use crate::cases::file::{CaseFile, Start};
+use crate::cases::summary::Checks;
+use crate::closures::Closure;
+use crate::fv::column::solver::{Flow, Progress, SteadyError, SteadyInfo, SteadyParams};
+use crate::input::InputError;
+use serde::Serialize;
+use std::path::Path;
+
+/// What a set-up is built from: the loaded case and its closure.
+#[derive(Clone, Copy)]
+pub struct CaseInput<'a> {
+    pub case: &'a CaseFile,
+    pub case_path: &'a Path,
+    pub closure: &'a dyn Closure,
+    /// The closure file actually used (the effective copy when the case overrides keys).
+    pub closure_file: &'a Path,
+}
+
+/// One kind of case.
+pub trait Setup {
+    /// The case-file table of the set-up (errors name its keys as `<table>.<key>`).
+    fn table(&self) -> &'static str;
+    /// Check the set-up against the closure and build its problem.
+    fn problem<'a>(&'a self, input: &CaseInput<'a>) -> Result<Box<dyn Problem + 'a>, InputError>;
+}
+
+/// A steady problem as the runner drives it: a state vector, continuation stages
+/// solved in turn, and the fields and checks of a state.
+pub trait Problem {
+    /// Cells of the grid.
+    fn cells(&self) -> usize;
+    /// Length of the state vector.
+    fn unknowns(&self) -> usize;
+    /// Time scale [s] of the pseudo-time steps (the first is `solver.dt_fraction` of it).
+    fn time_scale(&self) -> f64;
+    /// Continuation stages (≥ 1; the last one solves the case's own closure).
+    fn stages(&self) -> usize;
+    /// The starting state.
+    fn start(&self, start: Start) -> Vec<f64>;
+    /// Solve stage `stage` from `x` (overwritten); `observe` sees every accepted iteration.
+    fn solve_stage(
+        &self,
+        stage: usize,
+        x: &mut [f64],
+        params: &SteadyParams,
+        observe: &mut dyn FnMut(&Progress<'_>) -> Flow,
+    ) -> Result<SolveInfo, SteadyError>;
+    /// The output fields of state `x`.
+    fn fields(&self, x: &[f64]) -> Fields;
+    /// Mass balance and reference-solution checks of the fields.
+    fn report(&self, fields: &Fields) -> Report;
+}
+
+/// A successful stage solve and the grid-sequencing levels it needed.
+pub struct SolveInfo {
+    pub steady: SteadyInfo,
+    pub sequencing_levels: usize,
+}
+
+/// The fields of a state, by grid kind (the 2D set-ups add their variant).
+#[derive(Clone, Debug)]
+pub enum Fields {
+    Column(ColumnFields),
+}
+
+/// What a problem says about a state beyond its fields.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    pub mass_balance: MassBalance,
+    pub checks: Checks,
+}
+
+/// Held-up mass against the prescribed one.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct MassBalance {
+    pub prescribed_kg_per_m2: f64,
+    pub computed_kg_per_m2: f64,
+    pub relative_error: f64,
+}
+
+impl MassBalance {
+    pub fn new(prescribed: f64, computed: f64) -> Self {
+        Self {
+            prescribed_kg_per_m2: prescribed,
+            computed_kg_per_m2: computed,
+            relative_error: (computed - prescribed) / prescribed,
+        }
+    }
+}
+
+/// The set-up of a loaded case file (load checks that exactly one table is given).
+pub fn for_case(case: &CaseFile) -> &dyn Setup {
+    match (&case.chute, &case.couette) {
+        (Some(c), _) => c,
+        (_, Some(c)) => c,
+        _ => unreachable!("CaseFile::load checks that one set-up is given"),
+    }
+}

@@ -1,0 +1,113 @@
+//! The typed `summary.json` of a run and the reference checks it carries.
+
+use crate::cases::chute::Bagnold;
+use crate::cases::file::CaseFile;
+use crate::cases::setup::MassBalance;
+use crate::closures::simple_shear::ShearState;
+use crate::closures::ClosureKind;
+use crate::provenance::Provenance;
+use serde::Serialize;
+use std::path::PathBuf;
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Status {
+    #[serde(rename = "steady")]
+    Steady,
+    #[serde(rename = "no steady state")]
+    NoSteadyState,
+    /// Stopped on Ctrl-C (or [`crate::interrupt::request`]) after writing its state.
+    #[serde(rename = "interrupted")]
+    Interrupted,
+}
+
+impl Status {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Steady => "steady",
+            Status::NoSteadyState => "no steady state",
+            Status::Interrupted => "interrupted",
+        }
+    }
+}
+
+/// The closure a run used.
+#[derive(Clone, Debug, Serialize)]
+pub struct ClosureRecord {
+    pub name: String,
+    pub file: PathBuf,
+    pub kind: ClosureKind,
+    pub parameters: serde_json::Value,
+}
+
+/// Reference solutions the case has (empty when none applies).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Checks {
+    /// The Bagnold profile of a μ(I) chute on a no-slip base.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bagnold: Option<BagnoldCheck>,
+    /// Homogeneous simple shear of a Couette cell without gravity.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub homogeneous_shear: Option<HomogeneousShearCheck>,
+}
+
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct BagnoldCheck {
+    pub exact: Bagnold,
+    pub surface_velocity_exact: f64,
+    /// max |u − u_exact| / u_exact(h).
+    pub max_relative_error: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+#[serde(untagged)]
+pub enum HomogeneousShearCheck {
+    Compared {
+        reference: ShearState,
+        /// `None` for a rheology without Θ.
+        theta_relative_error: Option<f64>,
+        pressure_relative_error: f64,
+        shear_stress_relative_error: f64,
+        phi_max_deviation: f64,
+    },
+    /// The closure has no homogeneous state at the cell's mean φ.
+    Failed { error: String },
+}
+
+/// Quantities of the final state that only a column has.
+#[derive(Clone, Debug, Serialize)]
+pub struct ColumnSummary {
+    pub layer_depth_m: f64,
+    pub top_pressure_pa: f64,
+    /// Slip velocity at the bottom and top walls.
+    pub wall_slip_m_per_s: [f64; 2],
+}
+
+/// `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub case: String,
+    pub case_file: PathBuf,
+    pub description: String,
+    pub closure: ClosureRecord,
+    /// The case as run (after `--set` overrides).
+    pub setup: CaseFile,
+    pub status: Status,
+    /// Why the run is not steady (`null` when it is).
+    pub message: Option<String>,
+    /// Accepted pseudo-time iterations, over all stages and earlier runs this one resumed.
+    pub iterations: usize,
+    pub grid_sequencing_levels: usize,
+    pub final_residual: f64,
+    pub tolerance: f64,
+    pub residual_history: Vec<f64>,
+    pub pseudo_time_s: f64,
+    pub wall_time_s: f64,
+    pub mass_balance: MassBalance,
+    #[serde(flatten)]
+    pub column: ColumnSummary,
+    pub checks: Checks,
+    /// Files of the run folder.
+    pub outputs: Vec<String>,
+    pub provenance: Provenance,
+}
