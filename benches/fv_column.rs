@@ -1,8 +1,10 @@
 //! Solve time of the steady 1D column against cell count (issue 4, "Speed").
 //! Run: `cargo bench --bench fv_column` (release profile); prints a table and
-//! writes validation/fv/bench.csv. Each entry is the median of 5 solves (one
-//! above 1600 cells), from the case's own start, through the same set-up and
-//! pure solve as `granflow run` minus the file output.
+//! writes validation/fv/bench.csv. Each entry is the median of 5 solves, from
+//! the case's own start, through the same set-up and pure solve as `granflow run`
+//! minus the file output. Above 1600 cells one solve capped at 10 iterations
+//! (status "capped"): those rows measure the cost per iteration, which must stay
+//! linear in cells (issue 8 item 10: µs per cell and iteration, last column).
 
 use granflow::cases::file::CaseFile;
 use granflow::cases::runner::{solve, Resume, Tracker};
@@ -24,7 +26,8 @@ fn main() {
         "cases/shear-cell/couette-gravity.toml",
         "cases/shear-cell/couette-adiabatic.toml",
     ];
-    let mut csv = String::from("case,cells,iterations,median_seconds,status\n");
+    let mut csv =
+        String::from("case,cells,iterations,median_seconds,status,us_per_cell_iteration\n");
     let mut series = Vec::new();
     println!(
         "{:<40} {:>6} {:>6} {:>12}",
@@ -52,7 +55,11 @@ fn main() {
             let problem = setup::for_case(&case).problem(&input).unwrap();
             let params = SteadyParams {
                 tolerance: case.solver.tolerance,
-                max_iterations: case.solver.max_iterations,
+                max_iterations: if cells > 1600 {
+                    10
+                } else {
+                    case.solver.max_iterations
+                },
                 dt_initial: case.solver.dt_fraction * problem.time_scale(),
                 ..SteadyParams::default()
             };
@@ -82,17 +89,26 @@ fn main() {
                 );
                 iterations = s.at.iteration;
                 if s.status != Status::Steady {
-                    status = "no steady state".into();
+                    status = if cells > 1600 && iterations == params.max_iterations {
+                        "capped".into()
+                    } else {
+                        "no steady state".into()
+                    };
                 }
                 times.push(t.elapsed().as_secs_f64());
             }
             times.sort_by(f64::total_cmp);
             let median = times[times.len() / 2];
+            let per_cell = if iterations > 0 {
+                format!("{:.3}", median / (iterations * cells) as f64 * 1e6)
+            } else {
+                String::new()
+            };
             println!(
-                "{:<40} {:>6} {:>6} {:>12.4e} {status}",
+                "{:<40} {:>6} {:>6} {:>12.4e} {status} {per_cell}",
                 case_path, cells, iterations, median
             );
-            csv += &format!("{case_path},{cells},{iterations},{median:.6e},{status}\n");
+            csv += &format!("{case_path},{cells},{iterations},{median:.6e},{status},{per_cell}\n");
             if status == "steady" {
                 curve.x.push(cells as f64);
                 curve.y.push(median);

@@ -205,13 +205,13 @@ fn vtk_series_reads_back() {
     }
 }
 
-/// Each bad case in tests/fv_cases/bad/ states the expected message fragment on its first line
+/// Each bad case in tests/inputs/cases/bad/ states the expected message fragment on its first line
 /// (`# expect: ...`); the error must be one line and name the file.
 #[test]
 fn bad_case_files_give_one_line_errors() {
     let dir = tempfile::tempdir().unwrap();
     let mut n = 0;
-    for entry in std::fs::read_dir(repo("tests/fv_cases/bad")).unwrap() {
+    for entry in std::fs::read_dir(repo("tests/inputs/cases/bad")).unwrap() {
         let path = entry.unwrap().path();
         let text = std::fs::read_to_string(&path).unwrap();
         let expect = text

@@ -8,7 +8,7 @@
 //! condition is the one whose solution converges under refinement here.
 
 use crate::cases::cell_masses;
-use crate::cases::column::{rheology_phi, ColumnChecks, ColumnProblem};
+use crate::cases::column::{rheology_phi, ColumnChecks, ColumnKeys, ColumnProblem};
 use crate::cases::file::{ChuteSpec, GridSpec};
 use crate::cases::setup::{CaseInput, Problem, Setup};
 use crate::cases::summary::{BagnoldCheck, Checks};
@@ -29,7 +29,11 @@ impl Setup for ChuteSpec {
             col,
             time_scale(self, input.closure),
             self.mass_per_area,
-            ("chute.base.slip", "chute.rheology_phi"),
+            ColumnKeys {
+                mass: "chute.mass_per_area",
+                wall: "chute.base.slip",
+                phi: "chute.rheology_phi",
+            },
             self,
         )?))
     }

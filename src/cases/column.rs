@@ -2,7 +2,7 @@
 //! developed reference solver of [`crate::fv::column`] with its continuation
 //! stages, and the column's output fields.
 
-use crate::cases::file::Start;
+use crate::cases::file::{short, Start};
 use crate::cases::output::ProfileTable;
 use crate::cases::setup::{CaseInput, Fields, MassBalance, Problem, Report, SolveInfo};
 use crate::cases::summary::Checks;
@@ -17,6 +17,23 @@ use crate::input::InputError;
 pub trait ColumnChecks {
     fn checks(&self, col: &Column<'_>, prof: &Profile) -> Checks;
 }
+
+/// Case keys a column set-up's checks name.
+#[derive(Clone, Copy, Debug)]
+pub struct ColumnKeys {
+    /// `<table>.mass_per_area`.
+    pub mass: &'static str,
+    /// The wall condition checked against the closure kind.
+    pub wall: &'static str,
+    /// The fixed φ of an incompressible rheology.
+    pub phi: &'static str,
+}
+
+/// Range of the held-up mass in grain layers, m/(ρ_s d): below a thousandth of a
+/// layer the mass coordinate's cells underflow (5e-324 kg/m² divided by 100 cells is 0),
+/// above 10⁶ layers the depth and the pressures leave what the closures are written
+/// for (and 1e308 kg/m² overflows the depth to inf).
+pub const GRAIN_LAYERS: (f64, f64) = (1e-3, 1e6);
 
 /// A column case ready to solve.
 pub struct ColumnProblem<'a> {
@@ -47,15 +64,33 @@ impl<'a> ColumnProblem<'a> {
         col: Column<'a>,
         time_scale: f64,
         mass_per_area: f64,
-        (wall_key, phi_key): (&str, &str),
+        keys: ColumnKeys,
         checks: &'a dyn ColumnChecks,
     ) -> Result<Self, InputError> {
-        check_walls(&col, input.case_path, wall_key)?;
+        let m = input.closure.material();
+        let layer = m.rho_s * m.d;
+        let (lo, hi) = (GRAIN_LAYERS.0 * layer, GRAIN_LAYERS.1 * layer);
+        if !(lo..=hi).contains(&mass_per_area) {
+            return Err(InputError::Range {
+                path: input.case_path.to_owned(),
+                key: keys.mass.to_owned(),
+                value: short(mass_per_area),
+                allowed: format!(
+                    "allowed range is [{}, {}] kg/m² ({:e} to {:e} grain layers ρ_s d of closure `{}`)",
+                    short(lo),
+                    short(hi),
+                    GRAIN_LAYERS.0,
+                    GRAIN_LAYERS.1,
+                    input.closure.name()
+                ),
+            });
+        }
+        check_walls(&col, input.case_path, keys.wall)?;
         if col.confined() && col.phi_rheology.is_some() {
             // Σ Δm/(ρ_s φ) = H holds or fails whatever the top pressure is.
             return Err(InputError::Range {
                 path: input.case_path.to_owned(),
-                key: phi_key.to_owned(),
+                key: keys.phi.to_owned(),
                 value: format!("{}", col.phi_rheology.unwrap_or(0.0)),
                 allowed: format!(
                     "closure `{}` is an incompressible rheology: between fixed walls its pressure is undetermined; use a dilatancy law φ(I)",

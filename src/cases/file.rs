@@ -2,7 +2,7 @@
 //! overrides and range checks that name the file, the key and the range.
 
 use crate::fv::boundary::{EnergyBc, SlipBc, WallBc};
-use crate::input::{check_range, read_toml_with_overrides, InputError};
+use crate::input::{apply_overrides, check_range, from_table, read_toml, InputError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -64,6 +64,19 @@ pub struct CouetteSpec {
     /// Solids fraction of an incompressible rheology (default: the closure file's).
     pub rheology_phi: Option<f64>,
 }
+
+/// Most cells a column may have: memory is linear in cells, about 2.4 kB per cell
+/// (measured: 243 MB peak RSS at 10⁵ cells, issue 8 item 10), so 10⁵ cells stay
+/// within a quarter of a gigabyte; finer columns resolve nothing the continuum
+/// model holds (10⁵ cells across a layer of a few hundred grains).
+pub const MAX_CELLS: usize = 100_000;
+
+/// Largest ratio of the biggest to the smallest cell mass of a stretched grid:
+/// beyond it the thinnest cells are below the round-off of the layer's mass
+/// coordinate relative to the thickest (the face positions stop increasing
+/// for ratios near 1e16), and the residual's round-off floor, which grows with
+/// the ratio, passes the solver tolerance long before that.
+pub const MAX_CELL_MASS_RATIO: f64 = 1e6;
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -140,6 +153,42 @@ fn default_dt_fraction() -> f64 {
     0.1
 }
 
+impl GridSpec {
+    /// Allowed stretching ratios for this many cells: r^(N−1) within
+    /// [1/MAX_CELL_MASS_RATIO, MAX_CELL_MASS_RATIO].
+    pub fn stretching_range(&self) -> (f64, f64) {
+        let hi = MAX_CELL_MASS_RATIO.powf(1.0 / (self.cells.max(2) - 1) as f64);
+        (1.0 / hi, hi)
+    }
+
+    fn check_stretching(&self, path: &Path) -> Result<(), InputError> {
+        let (lo, hi) = self.stretching_range();
+        let r = self.stretching;
+        if r.is_finite() && (lo..=hi).contains(&r) {
+            return Ok(());
+        }
+        Err(InputError::Range {
+            path: path.to_owned(),
+            key: "grid.stretching".to_owned(),
+            value: short(r),
+            allowed: format!(
+                "allowed range is [{lo:.6}, {hi:.6}] for grid.cells = {} (largest/smallest cell mass at most {MAX_CELL_MASS_RATIO:e})",
+                self.cells
+            ),
+        })
+    }
+}
+
+/// A number as a person writes it: plain between 1e-4 and 1e6, else in exponent form
+/// (Display would print 1e308 with 309 digits).
+pub fn short(v: f64) -> String {
+    if v == 0.0 || (1e-4..1e6).contains(&v.abs()) || !v.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 impl Default for SolverSpec {
     fn default() -> Self {
         Self {
@@ -154,7 +203,26 @@ impl Default for SolverSpec {
 impl CaseFile {
     /// Read a case file, apply `--set` overrides, validate.
     pub fn load(path: &Path, sets: &[String]) -> Result<Self, InputError> {
-        let case: CaseFile = read_toml_with_overrides(path, sets)?;
+        let mut table: toml::Table = read_toml(path)?;
+        // A DEM case has none of the continuum tables and DEM ones instead: say so rather
+        // than "unknown field `contact`".
+        let continuum = ["chute", "couette"].iter().any(|k| table.contains_key(*k));
+        let dem = ["particles", "contact"]
+            .iter()
+            .filter(|k| table.contains_key(**k))
+            .map(|k| format!("[{k}]"))
+            .collect::<Vec<_>>();
+        if !continuum && !dem.is_empty() {
+            return Err(InputError::Parse {
+                path: path.to_owned(),
+                message: format!(
+                    "this is a DEM case file (it has {}): use `granflow dem run`",
+                    dem.join(" and ")
+                ),
+            });
+        }
+        apply_overrides(path, &mut table, sets)?;
+        let case: CaseFile = from_table(path, table)?;
         case.validate(path)?;
         Ok(case)
     }
@@ -226,18 +294,18 @@ impl CaseFile {
             self.grid.cells as f64,
             2.0,
             false,
-            1e6,
+            MAX_CELLS as f64,
             false,
         )?;
-        check_range(
-            path,
-            "grid.stretching",
-            self.grid.stretching,
-            0.0,
-            true,
-            inf,
-            true,
-        )?;
+        self.grid.check_stretching(path)?;
+        if self.closure.as_os_str().is_empty() || self.closure.to_string_lossy().ends_with('/') {
+            return Err(InputError::Range {
+                path: path.to_owned(),
+                key: "closure".to_owned(),
+                value: format!("{:?}", self.closure.display().to_string()),
+                allowed: "the path of a closure file (.toml), relative to the case file".to_owned(),
+            });
+        }
         check_range(
             path,
             "solver.tolerance",

@@ -16,12 +16,18 @@ pub mod shear_cell;
 pub mod summary;
 pub mod writer;
 
-use crate::fv::mesh::Axis;
-
 /// Cell masses of a column of total mass `total` in `cells` cells whose masses
-/// grow by `ratio` from bottom to top.
+/// grow by `ratio` from bottom to top: Δm_k = m r^k / Σ_j r^j, the last cell
+/// taking the remainder so that the masses add up to `total`. Load checks `ratio` against [`file::GridSpec::stretching_range`],
+/// so r^(N−1) stays within [`file::MAX_CELL_MASS_RATIO`] and no mass underflows.
 pub fn cell_masses(total: f64, cells: usize, ratio: f64) -> Vec<f64> {
-    let axis = Axis::stretched(0.0, total, cells, ratio)
-        .expect("cell count and ratio are range-checked on load");
-    (0..cells).map(|k| axis.width(k)).collect()
+    if cells == 0 {
+        return Vec::new();
+    }
+    let weights: Vec<f64> = (0..cells).map(|k| ratio.powf(k as f64)).collect();
+    let sum: f64 = weights.iter().sum();
+    let mut dm: Vec<f64> = weights.iter().map(|w| total * (w / sum)).collect();
+    let below: f64 = dm[..cells - 1].iter().sum();
+    dm[cells - 1] = total - below;
+    dm
 }

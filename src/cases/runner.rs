@@ -219,7 +219,29 @@ fn load_case_closure(
         path: effective.clone(),
         reason,
     })?;
-    Ok((load_closure(&effective)?, effective))
+    // An error in the effective file is an error in the case's `closure_overrides`.
+    let closure = load_closure(&effective).map_err(|e| match e {
+        InputError::Range {
+            key,
+            value,
+            allowed,
+            ..
+        } => InputError::Range {
+            path: case_path.to_owned(),
+            key: format!("closure_overrides.{key}"),
+            value,
+            allowed: format!("{allowed} (in the closure {})", path.display()),
+        },
+        InputError::Parse { message, .. } => InputError::Parse {
+            path: case_path.to_owned(),
+            message: format!(
+                "closure_overrides (applied to {}): {message}",
+                path.display()
+            ),
+        },
+        other => other,
+    })?;
+    Ok((closure, effective))
 }
 
 /// Run one case; see [`RunOptions`]. Input errors are `Err`; a run without a

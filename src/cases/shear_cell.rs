@@ -3,8 +3,8 @@
 //! (spec continuum.md "Shear cell").
 
 use crate::cases::cell_masses;
-use crate::cases::column::{rheology_phi, ColumnChecks, ColumnProblem};
-use crate::cases::file::{CouetteSpec, GridSpec};
+use crate::cases::column::{rheology_phi, ColumnChecks, ColumnKeys, ColumnProblem};
+use crate::cases::file::{short, CouetteSpec, GridSpec};
 use crate::cases::setup::{CaseInput, Problem, Setup};
 use crate::cases::summary::{Checks, HomogeneousShearCheck};
 use crate::closures::{simple_shear, Closure};
@@ -17,6 +17,20 @@ impl Setup for CouetteSpec {
         "couette"
     }
     fn problem<'a>(&'a self, input: &CaseInput<'a>) -> Result<Box<dyn Problem + 'a>, InputError> {
+        let mean = mean_phi(self, input.closure);
+        let limit = input.closure.phi_limit();
+        if mean >= limit {
+            return Err(InputError::Range {
+                path: input.case_path.to_owned(),
+                key: "couette.mass_per_area".to_owned(),
+                value: short(self.mass_per_area),
+                allowed: format!(
+                    "the mean solids fraction m/(ρ_s gap) = {} must be below the φ limit {limit} of closure `{}`",
+                    short(mean),
+                    input.closure.name()
+                ),
+            });
+        }
         let phi = rheology_phi(input, self.rheology_phi, "couette.rheology_phi")?;
         let col = column(self, &input.case.grid, input.closure, phi);
         Ok(Box::new(ColumnProblem::new(
@@ -24,7 +38,11 @@ impl Setup for CouetteSpec {
             col,
             time_scale(self),
             self.mass_per_area,
-            ("couette.slip", "couette.rheology_phi"),
+            ColumnKeys {
+                mass: "couette.mass_per_area",
+                wall: "couette.slip",
+                phi: "couette.rheology_phi",
+            },
             self,
         )?))
     }

@@ -193,11 +193,12 @@ impl RunWriter {
             return Err(e);
         }
         let Fields::Column(fields) = &s.fields;
-        // Always keep the last state, steady or not, so a run can be resumed or inspected.
-        self.checkpoint(&s.at, &s.state, s.history.clone())?;
         if self.series.last().map(|e| e.iteration) != Some(s.at.iteration) {
             self.push_snapshot(&s.fields, s.at.iteration)?;
         }
+        // Always keep the last state, steady or not, so a run can be resumed or inspected
+        // (after the last snapshot, which the checkpoint lists for a restart to continue).
+        self.checkpoint(&s.at, &s.state, s.history.clone())?;
         let residual = s.history.last().copied().unwrap_or(s.at.residual);
         let checkpoint_note = match self.last_checkpoint {
             Some(it) if it == s.at.iteration => String::new(),

@@ -31,7 +31,7 @@ pub struct SideBcs {
 
 /// Tangential-momentum condition at a wall.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(from = "SlipKeys", into = "SlipKeys")]
 pub enum SlipBc {
     /// u = u_wall at the wall (bumpy base, rough wall).
     NoSlip,
@@ -47,7 +47,7 @@ pub enum SlipBc {
 
 /// Granular-energy condition at a wall.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(from = "EnergyKeys", into = "EnergyKeys")]
 pub enum EnergyBc {
     /// Zero heat flux: the wall neither injects nor removes fluctuation energy.
     Adiabatic,
@@ -59,6 +59,67 @@ pub enum EnergyBc {
         /// Particle–wall restitution coefficient e_w ∈ [0, 1].
         wall_restitution: f64,
     },
+}
+
+// The file forms of the wall conditions. serde's internally tagged enums accept any
+// key beside a *unit* variant even with `deny_unknown_fields` (`{ model = "no-slip",
+// specularity = 0.5 }` was taken silently, issue 8 item 11); parameterless models are
+// therefore empty struct variants here, which do refuse unknown keys.
+#[derive(Clone, Copy, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+enum SlipKeys {
+    NoSlip {},
+    FreeSlip {},
+    JohnsonJackson { specularity: f64 },
+}
+
+impl From<SlipKeys> for SlipBc {
+    fn from(k: SlipKeys) -> Self {
+        match k {
+            SlipKeys::NoSlip {} => SlipBc::NoSlip,
+            SlipKeys::FreeSlip {} => SlipBc::FreeSlip,
+            SlipKeys::JohnsonJackson { specularity } => SlipBc::JohnsonJackson { specularity },
+        }
+    }
+}
+
+impl From<SlipBc> for SlipKeys {
+    fn from(b: SlipBc) -> Self {
+        match b {
+            SlipBc::NoSlip => SlipKeys::NoSlip {},
+            SlipBc::FreeSlip => SlipKeys::FreeSlip {},
+            SlipBc::JohnsonJackson { specularity } => SlipKeys::JohnsonJackson { specularity },
+        }
+    }
+}
+
+#[derive(Clone, Copy, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+enum EnergyKeys {
+    Adiabatic {},
+    JohnsonJackson { wall_restitution: f64 },
+}
+
+impl From<EnergyKeys> for EnergyBc {
+    fn from(k: EnergyKeys) -> Self {
+        match k {
+            EnergyKeys::Adiabatic {} => EnergyBc::Adiabatic,
+            EnergyKeys::JohnsonJackson { wall_restitution } => {
+                EnergyBc::JohnsonJackson { wall_restitution }
+            }
+        }
+    }
+}
+
+impl From<EnergyBc> for EnergyKeys {
+    fn from(b: EnergyBc) -> Self {
+        match b {
+            EnergyBc::Adiabatic => EnergyKeys::Adiabatic {},
+            EnergyBc::JohnsonJackson { wall_restitution } => {
+                EnergyKeys::JohnsonJackson { wall_restitution }
+            }
+        }
+    }
 }
 
 /// A wall of a 1D column (or a grid side): its tangential speed and conditions.

@@ -10,7 +10,9 @@
 //! two neighbours' unknowns, so perturbing every third cell at once separates
 //! the columns (Curtis, Powell & Reid, IMA J. Appl. Math. 13, 117, 1974). The
 //! top-pressure unknown of a confined cell adds one dense column (by finite
-//! difference) and its gap row is analytic. Rows are scaled by their magnitude
+//! difference) and its gap row is analytic; that border is eliminated by blocks
+//! so the sparse LU sees only the banded cell block (memory and time linear in
+//! cells). Rows are scaled by their magnitude
 //! before the sparse LU (faer) so momentum [Pa] and energy [W/m²] rows are
 //! comparable.
 //!
@@ -154,7 +156,40 @@ struct Work {
     r1: Vec<f64>,
     s1: Vec<f64>,
     xp: Vec<f64>,
+    /// The cell block of the row-scaled Jacobian (block tridiagonal, 3N × 3N).
     jac: Assembly,
+    /// Border of a confined cell: the top-pressure column of the cell rows, and
+    /// the gap row's entries (the corner ∂(gap)/∂p_top is zero).
+    border_col: Vec<f64>,
+    border_row: Vec<f64>,
+}
+
+impl Work {
+    /// Solve (D J) δ = rhs. A confined cell's Jacobian is the block-tridiagonal
+    /// cell block B bordered by the dense top-pressure column c and gap row r;
+    /// handed to the sparse LU as one matrix, the dense row and column fill the
+    /// factors (memory and time grew as N² and N³: 4.6 GB at 20 000 cells,
+    /// issue 8 item 10). Block elimination keeps it linear: B y = b, B z = c,
+    /// δ_p = (b_p − r·y)/(0 − r·z), δ = y − z δ_p.
+    fn solve(&self, rhs: &[f64]) -> Result<Vec<f64>, LinearError> {
+        let n3 = self.jac.size();
+        if rhs.len() == n3 {
+            return self.jac.solve(rhs);
+        }
+        let mut y = self.jac.solve(&rhs[..n3])?;
+        let z = self.jac.solve(&self.border_col)?;
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(a, b)| a * b).sum::<f64>();
+        let schur = -dot(&self.border_row, &z);
+        let dp = (rhs[n3] - dot(&self.border_row, &y)) / schur;
+        if !(dp.is_finite() && schur != 0.0) {
+            return Err(LinearError::NonFinite);
+        }
+        for (yi, zi) in y.iter_mut().zip(&z) {
+            *yi -= zi * dp;
+        }
+        y.push(dp);
+        Ok(y)
+    }
 }
 
 /// Scaled max-norm and root-mean-square of the steady residual of `x`.
@@ -230,7 +265,9 @@ pub fn solve_steady(
         r1: vec![0.0; m],
         s1: vec![0.0; m],
         xp: vec![0.0; m],
-        jac: Assembly::new(m),
+        jac: Assembly::new(VARS * col.cells()),
+        border_col: vec![0.0; VARS * col.cells()],
+        border_row: vec![0.0; VARS * col.cells()],
     };
     let mut x_old = x.to_vec();
     let mut trial = vec![0.0; m];
@@ -253,7 +290,7 @@ pub fn solve_steady(
         jacobian(col, x, &x_old, dt, &mut w);
         // Solve (D J) δ = −D R with the steady+transient residual R at x (= x_old).
         let rhs: Vec<f64> = w.r.iter().zip(&w.s).map(|(r, s)| -r / s).collect();
-        let delta = match w.jac.solve(&rhs) {
+        let delta = match w.solve(&rhs) {
             Ok(d) => d,
             Err(source) => {
                 return Err(SteadyError::Linear {
@@ -523,17 +560,13 @@ fn jacobian(col: &Column<'_>, x: &[f64], x_old: &[f64], dt: f64, w: &mut Work) {
             },
         );
         for row in 0..VARS * n {
-            let dj = (w.r1[row] - w.r[row]) / h;
-            if dj != 0.0 {
-                w.jac.add(row, k, dj / w.s[row]);
-            }
+            w.border_col[row] = (w.r1[row] - w.r[row]) / h / w.s[row];
         }
         // Gap row Σ Δm_i/(ρ_s φ_i) − H: ∂/∂φ_i = −Δz_i/φ_i, exact.
         let rho_s = col.closure.material().rho_s;
         for i in 0..n {
             let phi = x[VARS * i + F];
-            w.jac
-                .add(k, VARS * i + F, -col.dm[i] / (rho_s * phi * phi) / w.s[k]);
+            w.border_row[VARS * i + F] = -col.dm[i] / (rho_s * phi * phi) / w.s[k];
         }
     }
 }
