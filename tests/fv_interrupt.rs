@@ -65,7 +65,7 @@ fn an_interrupt_checkpoints_marks_the_summary_and_the_restart_finishes_the_run()
     // GD99 chute take ~0.2 s per iteration on this machine; the run needs far more than the
     // second it is given).
     let out = tempfile::tempdir().unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_granflow"))
+    let child = Command::new(env!("CARGO_BIN_EXE_granflow"))
         .args(["run", case.to_str().unwrap(), "--out"])
         .arg(out.path())
         .args([
