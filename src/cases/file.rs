@@ -228,57 +228,31 @@ impl CaseFile {
     }
 
     fn validate(&self, path: &Path) -> Result<(), InputError> {
-        let inf = f64::INFINITY;
+        let check = |key: &str, value: f64| range_of(key).check(path, key, value);
         match (&self.chute, &self.couette) {
             (Some(c), None) => {
-                check_range(path, "chute.angle_deg", c.angle_deg, 0.0, true, 90.0, true)?;
-                check_range(path, "chute.gravity", c.gravity, 0.0, true, inf, true)?;
-                check_range(
-                    path,
-                    "chute.mass_per_area",
-                    c.mass_per_area,
-                    0.0,
-                    true,
-                    inf,
-                    true,
-                )?;
+                check("chute.angle_deg", c.angle_deg)?;
+                check("chute.gravity", c.gravity)?;
+                check("chute.mass_per_area", c.mass_per_area)?;
+                check("chute.base.velocity", c.base.velocity)?;
                 check_wall(path, "chute.base", &c.base)?;
                 if let Some(p) = c.rheology_phi {
-                    check_range(path, "chute.rheology_phi", p, 0.0, true, 1.0, true)?;
+                    check("chute.rheology_phi", p)?;
                 }
             }
             (None, Some(c)) => {
-                check_range(path, "couette.gap", c.gap, 0.0, true, inf, true)?;
-                check_range(
-                    path,
-                    "couette.wall_speed",
-                    c.wall_speed,
-                    0.0,
-                    true,
-                    inf,
-                    true,
-                )?;
-                check_range(
-                    path,
-                    "couette.mass_per_area",
-                    c.mass_per_area,
-                    0.0,
-                    true,
-                    inf,
-                    true,
-                )?;
-                check_range(path, "couette.gravity", c.gravity, 0.0, false, inf, true)?;
-                check_wall(
-                    path,
-                    "couette",
-                    &WallBc {
-                        velocity: 0.0,
-                        slip: c.slip,
-                        energy: c.energy,
-                    },
-                )?;
+                check("couette.gap", c.gap)?;
+                check("couette.wall_speed", c.wall_speed)?;
+                check("couette.mass_per_area", c.mass_per_area)?;
+                check("couette.gravity", c.gravity)?;
+                let walls = WallBc {
+                    velocity: c.wall_speed,
+                    slip: c.slip,
+                    energy: c.energy,
+                };
+                check_wall(path, "couette", &walls)?;
                 if let Some(p) = c.rheology_phi {
-                    check_range(path, "couette.rheology_phi", p, 0.0, true, 1.0, true)?;
+                    check("couette.rheology_phi", p)?;
                 }
             }
             _ => {
@@ -288,15 +262,7 @@ impl CaseFile {
                 })
             }
         }
-        check_range(
-            path,
-            "grid.cells",
-            self.grid.cells as f64,
-            2.0,
-            false,
-            MAX_CELLS as f64,
-            false,
-        )?;
+        check("grid.cells", self.grid.cells as f64)?;
         self.grid.check_stretching(path)?;
         if self.closure.as_os_str().is_empty() || self.closure.to_string_lossy().ends_with('/') {
             return Err(InputError::Range {
@@ -306,33 +272,9 @@ impl CaseFile {
                 allowed: "the path of a closure file (.toml), relative to the case file".to_owned(),
             });
         }
-        check_range(
-            path,
-            "solver.tolerance",
-            self.solver.tolerance,
-            0.0,
-            true,
-            1.0,
-            true,
-        )?;
-        check_range(
-            path,
-            "solver.max_iterations",
-            self.solver.max_iterations as f64,
-            1.0,
-            false,
-            1e7,
-            false,
-        )?;
-        check_range(
-            path,
-            "solver.dt_fraction",
-            self.solver.dt_fraction,
-            0.0,
-            true,
-            inf,
-            true,
-        )?;
+        check("solver.tolerance", self.solver.tolerance)?;
+        check("solver.max_iterations", self.solver.max_iterations as f64)?;
+        check("solver.dt_fraction", self.solver.dt_fraction)?;
         Ok(())
     }
 
@@ -352,36 +294,126 @@ impl CaseFile {
 }
 
 fn check_wall(path: &Path, key: &str, w: &WallBc) -> Result<(), InputError> {
-    check_range(
-        path,
-        &format!("{key}.velocity"),
-        w.velocity,
-        f64::NEG_INFINITY,
-        true,
-        f64::INFINITY,
-        true,
-    )?;
+    let check = |name: &str, value: f64| {
+        let key = format!("{key}.{name}");
+        range_of(&key).check(path, &key, value)
+    };
     if let SlipBc::JohnsonJackson { specularity } = w.slip {
-        check_range(
-            path,
-            &format!("{key}.slip.specularity"),
-            specularity,
-            0.0,
-            false,
-            1.0,
-            false,
-        )?;
+        check("slip.specularity", specularity)?;
     }
     if let EnergyBc::JohnsonJackson { wall_restitution } = w.energy {
-        check_range(
-            path,
-            &format!("{key}.energy.wall_restitution"),
-            wall_restitution,
-            0.0,
-            false,
-            1.0,
-            false,
-        )?;
+        check("energy.wall_restitution", wall_restitution)?;
     }
     Ok(())
+}
+
+/// The allowed range of a numeric case key, as load checks it and
+/// `granflow case keys` prints it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KeyRange {
+    pub key: &'static str,
+    pub lo: f64,
+    pub lo_open: bool,
+    pub hi: f64,
+    pub hi_open: bool,
+    /// What load checks beyond the fixed range (empty when nothing).
+    pub note: &'static str,
+}
+
+impl KeyRange {
+    const fn new(key: &'static str, lo: (f64, bool), hi: (f64, bool), note: &'static str) -> Self {
+        Self {
+            key,
+            lo: lo.0,
+            lo_open: lo.1,
+            hi: hi.0,
+            hi_open: hi.1,
+            note,
+        }
+    }
+
+    fn check(&self, path: &Path, key: &str, value: f64) -> Result<(), InputError> {
+        check_range(
+            path,
+            key,
+            value,
+            self.lo,
+            self.lo_open,
+            self.hi,
+            self.hi_open,
+        )
+    }
+
+    /// The range in interval notation, e.g. `(0, 90)`.
+    pub fn interval(&self) -> String {
+        format!(
+            "{}{}, {}{}",
+            if self.lo_open { '(' } else { '[' },
+            short(self.lo),
+            short(self.hi),
+            if self.hi_open { ')' } else { ']' }
+        )
+    }
+}
+
+const OPEN: bool = true;
+const SHUT: bool = false;
+const INF: f64 = f64::INFINITY;
+
+/// Every range-checked numeric key of a case file.
+pub const RANGES: &[KeyRange] = &[
+    KeyRange::new("chute.angle_deg", (0.0, OPEN), (90.0, OPEN), ""),
+    KeyRange::new("chute.gravity", (0.0, OPEN), (INF, OPEN), ""),
+    KeyRange::new(
+        "chute.mass_per_area",
+        (0.0, OPEN),
+        (INF, OPEN),
+        "and 1e-3 to 1e6 grain layers ρ_s d of the closure",
+    ),
+    KeyRange::new("chute.base.velocity", (-INF, OPEN), (INF, OPEN), ""),
+    KeyRange::new("chute.base.slip.specularity", (0.0, SHUT), (1.0, SHUT), ""),
+    KeyRange::new(
+        "chute.base.energy.wall_restitution",
+        (0.0, SHUT),
+        (1.0, SHUT),
+        "",
+    ),
+    KeyRange::new("chute.rheology_phi", (0.0, OPEN), (1.0, OPEN), ""),
+    KeyRange::new("couette.gap", (0.0, OPEN), (INF, OPEN), ""),
+    KeyRange::new("couette.wall_speed", (0.0, OPEN), (INF, OPEN), ""),
+    KeyRange::new(
+        "couette.mass_per_area",
+        (0.0, OPEN),
+        (INF, OPEN),
+        "and 1e-3 to 1e6 grain layers ρ_s d; mean φ = m/(ρ_s gap) below the closure's φ limit",
+    ),
+    KeyRange::new("couette.gravity", (0.0, SHUT), (INF, OPEN), ""),
+    KeyRange::new("couette.slip.specularity", (0.0, SHUT), (1.0, SHUT), ""),
+    KeyRange::new(
+        "couette.energy.wall_restitution",
+        (0.0, SHUT),
+        (1.0, SHUT),
+        "",
+    ),
+    KeyRange::new("couette.rheology_phi", (0.0, OPEN), (1.0, OPEN), ""),
+    KeyRange::new("grid.cells", (2.0, SHUT), (MAX_CELLS as f64, SHUT), ""),
+    KeyRange::new(
+        "grid.stretching",
+        (0.0, OPEN),
+        (INF, OPEN),
+        "and r^(cells−1) within [1e-6, 1e6] (largest/smallest cell mass)",
+    ),
+    KeyRange::new("solver.tolerance", (0.0, OPEN), (1.0, OPEN), ""),
+    KeyRange::new("solver.max_iterations", (1.0, SHUT), (1e7, SHUT), ""),
+    KeyRange::new("solver.dt_fraction", (0.0, OPEN), (INF, OPEN), ""),
+];
+
+/// The range of `key` (every key checked on load is in [`RANGES`]; a key
+/// missing there is a programming error caught by the tests of this module).
+pub fn range_of(key: &str) -> KeyRange {
+    RANGES
+        .iter()
+        .find(|r| r.key == key)
+        .copied()
+        .unwrap_or(KeyRange::new("", (-INF, OPEN), (INF, OPEN), ""))
 }

@@ -3,12 +3,13 @@
 //! shear-cell ([`shear_cell`]) columns, sharing [`column`] — the run driver
 //! ([`runner`]: load, a pure solve, the writer), the run folder ([`writer`],
 //! [`output`]), its typed summary ([`summary`]) and restart checkpoints
-//! ([`checkpoint`]).
+//! ([`checkpoint`]); [`keys`] is the generated reference of every case key.
 
 pub mod checkpoint;
 pub mod chute;
 pub mod column;
 pub mod file;
+pub mod keys;
 pub mod output;
 pub mod runner;
 pub mod setup;

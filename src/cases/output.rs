@@ -1,5 +1,5 @@
 //! Output of a column run: the profile table (CSV), VTK snapshots of the
-//! degenerate 2D grid, and the residual history.
+//! degenerate 2D grid (cell and point data), and the residual history.
 
 use crate::closures::Material;
 use crate::fv::column::Profile;
@@ -86,8 +86,30 @@ impl ProfileTable {
     }
 }
 
-/// Write one VTK snapshot of a column profile; the column is drawn one tenth
-/// of its depth wide.
+/// Width of the drawn column as a fraction of the depth the layer would have
+/// at φ = 1 (Σ φ_i Δz_i, fixed by the mass per area): the same in every snapshot
+/// of a run, however the layer dilates, so ParaView's Outline and camera stay put.
+const COLUMN_WIDTH: f64 = 0.1;
+
+/// Values at the cell faces (`z_face`, N + 1) of a cell field (`z`, N centres):
+/// linear between neighbouring centres, the end cells' values on the end faces.
+fn at_faces(z: &[f64], z_face: &[f64], v: &[f64]) -> Vec<f64> {
+    let n = v.len();
+    (0..=n)
+        .map(|j| match j {
+            0 => v[0],
+            j if j == n => v[n - 1],
+            j => {
+                let w = (z_face[j] - z[j - 1]) / (z[j] - z[j - 1]);
+                (1.0 - w) * v[j - 1] + w * v[j]
+            }
+        })
+        .collect()
+}
+
+/// Write one VTK snapshot of a column profile: a rectilinear grid one cell wide
+/// (fixed width, [`COLUMN_WIDTH`]) with every field as cell data and, for line
+/// plots, as point data on the cell faces.
 pub fn write_snapshot(
     path: &Path,
     prof: &Profile,
@@ -98,32 +120,43 @@ pub fn write_snapshot(
         path: path.display().to_string(),
         message: format!("column faces: {e}"),
     })?;
-    let depth = z.length();
-    let mesh = Mesh::column(z, 0.1 * depth);
-    let velocity = table.u.iter().flat_map(|&u| [u, 0.0, 0.0]).collect();
-    let scalar = |name, v: &Vec<f64>| CellField {
-        name,
-        components: 1,
-        values: v.clone(),
-    };
-    write_vtr(
-        path,
-        &mesh,
-        &[
-            scalar("phi", &table.phi),
+    let solid_depth: f64 = prof.phi.iter().zip(&prof.dz).map(|(f, dz)| f * dz).sum();
+    let mesh = Mesh::column(z, COLUMN_WIDTH * solid_depth);
+    let fields: [(&str, &Vec<f64>); 7] = [
+        ("phi", &table.phi),
+        ("velocity", &table.u),
+        ("theta", &table.theta),
+        ("p", &table.p),
+        ("tau", &table.tau),
+        ("I", &table.inertial),
+        ("mu_eff", &table.mu_eff),
+    ];
+    // u is the x component of the velocity vector.
+    let field = |name, v: Vec<f64>| {
+        if name == "velocity" {
             CellField {
-                name: "velocity",
+                name,
                 components: 3,
-                values: velocity,
-            },
-            scalar("theta", &table.theta),
-            scalar("p", &table.p),
-            scalar("tau", &table.tau),
-            scalar("I", &table.inertial),
-            scalar("mu_eff", &table.mu_eff),
-        ],
-        title,
-    )
+                values: v.iter().flat_map(|&u| [u, 0.0, 0.0]).collect(),
+            }
+        } else {
+            CellField {
+                name,
+                components: 1,
+                values: v,
+            }
+        }
+    };
+    let cells: Vec<CellField<'_>> = fields.iter().map(|&(n, v)| field(n, v.clone())).collect();
+    // Nodes of the one-cell-wide grid: each face value twice (x = 0 and x = width).
+    let points: Vec<CellField<'_>> = fields
+        .iter()
+        .map(|&(n, v)| {
+            let faces = at_faces(&table.z, &prof.z_face, v);
+            field(n, faces.iter().flat_map(|&f| [f, f]).collect())
+        })
+        .collect();
+    write_vtr(path, &mesh, &cells, &points, title)
 }
 
 /// Write the residual history as `iteration,residual`.

@@ -27,6 +27,9 @@ pub enum Command {
     Run(run::RunArgs),
     /// Run one case with several closures and draw the profiles together.
     Compare(run::CompareArgs),
+    /// About continuum case files.
+    #[command(subcommand)]
+    Case(run::CaseCommand),
 }
 
 /// Dispatch a parsed command line.
@@ -36,5 +39,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Dem(c) => dem::run(c),
         Command::Run(a) => run::run(a),
         Command::Compare(a) => run::compare(a),
+        Command::Case(c) => run::case(c),
     }
 }

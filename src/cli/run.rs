@@ -40,6 +40,19 @@ pub struct CompareArgs {
     pub out: PathBuf,
 }
 
+#[derive(Debug, clap::Subcommand)]
+pub enum CaseCommand {
+    /// Print every case key with its default and allowed range (Markdown; docs/case-keys.md).
+    Keys,
+}
+
+pub fn case(c: CaseCommand) -> anyhow::Result<()> {
+    match c {
+        CaseCommand::Keys => print!("{}", crate::cases::keys::markdown()),
+    }
+    Ok(())
+}
+
 fn default_out(case: &Path) -> PathBuf {
     let stem = case
         .file_stem()

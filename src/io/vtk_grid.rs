@@ -1,8 +1,11 @@
-//! VTK XML rectilinear-grid files (`.vtr`) of cell fields on a [`Mesh`], for
-//! ParaView (spec continuum.md "Output"). A 2D (x, z) grid is written as a 3D
-//! rectilinear grid one cell thick in y (as wide as the grid is in x), so every
-//! reader counts nx·nz cells; a zero-thickness extent (0..=0 in y) is read as
-//! zero cells by vtkio and drops the cell data.
+//! VTK XML rectilinear-grid files (`.vtr`) of cell fields, and optionally point
+//! fields, on a [`Mesh`], for ParaView (spec continuum.md "Output"). A 2D (x, z)
+//! grid is written as a 3D rectilinear grid one cell thick in y (as wide as the
+//! grid is in x), so every reader counts nx·nz cells; a zero-thickness extent
+//! (0..=0 in y) is read as zero cells by vtkio and drops the cell data. Point
+//! fields are given on the (nx + 1)·(nz + 1) nodes of the (x, z) grid and
+//! repeated on both y planes; ParaView's Plot Over Line and contours then draw
+//! them continuously instead of as the staircase of cell data.
 
 use crate::fv::mesh::Mesh;
 use std::path::Path;
@@ -32,39 +35,62 @@ pub enum VtkError {
     Write { path: String, message: String },
 }
 
-/// Write `fields` on the cells of `mesh` to `path` (must end in `.vtr`).
-/// `title` (provenance) goes into the file header.
+/// Check that `f` holds `count` tuples.
+fn check_size(path: &str, f: &CellField<'_>, count: usize) -> Result<(), VtkError> {
+    let want = count * f.components as usize;
+    if f.values.len() == want {
+        return Ok(());
+    }
+    Err(VtkError::Size {
+        path: path.to_owned(),
+        name: f.name.to_owned(),
+        got: f.values.len(),
+        want,
+    })
+}
+
+fn array(name: &str, components: u32, values: Vec<f64>) -> Attribute {
+    Attribute::DataArray(DataArray {
+        name: name.to_owned(),
+        elem: if components == 1 {
+            ElementType::Scalars {
+                num_comp: 1,
+                lookup_table: None,
+            }
+        } else {
+            ElementType::Vectors
+        },
+        data: IOBuffer::F64(values),
+    })
+}
+
+/// Write `fields` on the cells of `mesh` and `point_fields` on its (x, z) nodes
+/// (x fastest) to `path` (must end in `.vtr`). `title` (provenance) goes into
+/// the file header.
 pub fn write_vtr(
     path: &Path,
     mesh: &Mesh,
     fields: &[CellField<'_>],
+    point_fields: &[CellField<'_>],
     title: &str,
 ) -> Result<(), VtkError> {
     let (nx, nz) = (mesh.nx(), mesh.nz());
     let name = path.display().to_string();
     let mut cell = Vec::with_capacity(fields.len() + 1);
     for f in fields {
-        let want = nx * nz * f.components as usize;
-        if f.values.len() != want {
-            return Err(VtkError::Size {
-                path: name,
-                name: f.name.to_owned(),
-                got: f.values.len(),
-                want,
-            });
+        check_size(&name, f, nx * nz)?;
+        cell.push(array(f.name, f.components, f.values.clone()));
+    }
+    let mut point = Vec::with_capacity(point_fields.len());
+    for f in point_fields {
+        // Node values of one y plane, repeated on the second (x fastest, then y, then z).
+        check_size(&name, f, (nx + 1) * (nz + 1))?;
+        let mut values = Vec::with_capacity(2 * f.values.len());
+        for row in f.values.chunks((nx + 1) * f.components as usize) {
+            values.extend_from_slice(row);
+            values.extend_from_slice(row);
         }
-        cell.push(Attribute::DataArray(DataArray {
-            name: f.name.to_owned(),
-            elem: if f.components == 1 {
-                ElementType::Scalars {
-                    num_comp: 1,
-                    lookup_table: None,
-                }
-            } else {
-                ElementType::Vectors
-            },
-            data: IOBuffer::F64(f.values.clone()),
-        }));
+        point.push(array(f.name, f.components, values));
     }
     // ParaView hides masked cells with a "Threshold" on this field.
     cell.push(Attribute::DataArray(DataArray {
@@ -82,10 +108,7 @@ pub fn write_vtr(
             y: IOBuffer::F64(vec![0.0, mesh.x.length()]),
             z: IOBuffer::F64(mesh.z.faces().to_vec()),
         },
-        data: Attributes {
-            point: Vec::new(),
-            cell,
-        },
+        data: Attributes { point, cell },
     };
     let vtk = Vtk {
         version: Version::new((1, 0)),
@@ -132,6 +155,11 @@ mod tests {
                     values: vel,
                 },
             ],
+            &[CellField {
+                name: "phi_nodes",
+                components: 1,
+                values: (0..20).map(|c| c as f64).collect(),
+            }],
             "test",
         )
         .unwrap();
@@ -151,6 +179,17 @@ mod tests {
             piece.coords.z.clone().into_vec::<f64>().unwrap(),
             mesh.z.faces()
         );
+        // Node values: 4 × 5 nodes per y plane, each z row written on both planes.
+        let Attribute::DataArray(p) = &piece.data.point[0] else {
+            panic!()
+        };
+        let nodes = p.data.clone().into_vec::<f64>().unwrap();
+        assert_eq!(nodes.len(), 40);
+        assert_eq!(&nodes[..8], &[0.0, 1.0, 2.0, 3.0, 0.0, 1.0, 2.0, 3.0]);
+        assert_eq!(
+            &nodes[32..],
+            &[16.0, 17.0, 18.0, 19.0, 16.0, 17.0, 18.0, 19.0]
+        );
     }
 
     #[test]
@@ -164,6 +203,7 @@ mod tests {
                 components: 1,
                 values: vec![0.0; 3],
             }],
+            &[],
             "t",
         );
         assert!(matches!(err, Err(VtkError::Size { .. })));
