@@ -1,7 +1,7 @@
 //! `granflow dem ...`: run DEM shear-cell cases, the benchmark, and time-series figures.
 
 use crate::dem::case::load_case;
-use crate::dem::run::{run_case, RunOptions};
+use crate::dem::run::{per_second, run_case, RunOptions, CPU_CLOCK_TICK_S};
 use crate::dem::timeseries::{binned_means, TimeSeries};
 use crate::io::plot::{write_figure, Panel, Series};
 use anyhow::bail;
@@ -180,22 +180,40 @@ fn plot(a: PlotArgs) -> anyhow::Result<()> {
 
 fn print_headline(s: &serde_json::Value) {
     let g = |k: &str| s.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
-    println!(
-        "p = {:.6e} ± {:.2e}   shear stress = {:.6e} ± {:.2e}   mu = {:.4} ± {:.4}   theta = {:.6e} ± {:.2e}   Z = {:.3}",
-        g("p"),
-        g("p_err"),
-        g("shear_stress"),
-        g("shear_stress_err"),
-        g("stress_ratio"),
-        g("stress_ratio_err"),
-        g("theta"),
-        g("theta_err"),
-        g("z")
-    );
-    println!(
-        "particle-steps per second: {:.4e}",
-        g("particle_steps_per_second")
-    );
+    if s.get("g_storage").is_some() {
+        // Oscillatory shear: the mean stress and τ/p average over a cycle to ~0 and mean
+        // nothing; the moduli and the strain amplitude are the result (issue 9).
+        let amplitude = s["inputs"]["shear"]["amplitude"].as_f64().unwrap_or(f64::NAN);
+        println!(
+            "G' = {:.6e} ± {:.2e}   G'' = {:.6e} ± {:.2e}   strain amplitude γ0 = {amplitude}   cycles averaged = {}   p = {:.6e} ± {:.2e}   theta = {:.6e} ± {:.2e}   Z = {:.3}",
+            g("g_storage"),
+            g("g_storage_err"),
+            g("g_loss"),
+            g("g_loss_err"),
+            s["cycles_averaged"].as_u64().unwrap_or(0),
+            g("p"),
+            g("p_err"),
+            g("theta"),
+            g("theta_err"),
+            g("z")
+        );
+    } else {
+        println!(
+            "p = {:.6e} ± {:.2e}   shear stress = {:.6e} ± {:.2e}   mu = {:.4} ± {:.4}   theta = {:.6e} ± {:.2e}   Z = {:.3}",
+            g("p"),
+            g("p_err"),
+            g("shear_stress"),
+            g("shear_stress_err"),
+            g("stress_ratio"),
+            g("stress_ratio_err"),
+            g("theta"),
+            g("theta_err"),
+            g("z")
+        );
+    }
+    if let Some(r) = s.get("particle_steps_per_second").and_then(|v| v.as_f64()) {
+        println!("particle-steps per second: {r:.4e}");
+    }
 }
 
 fn num(summary: &serde_json::Value, key: &str) -> f64 {
@@ -248,10 +266,16 @@ fn bench(a: BenchArgs) -> anyhow::Result<()> {
         let wall = num(&summary, "wall_time_s") - warm_wall;
         let cpu = num(&summary, "cpu_time_s") - warm_cpu;
         let particle_steps = (a.steps * case.particles.n as u64) as f64;
+        // A wall-clock rate is always measurable; a CPU time under one clock tick is not.
+        let cpu_rate = match per_second(particle_steps, cpu) {
+            Some(r) => format!("{r:.4e} per CPU-second"),
+            None => format!(
+                "no rate per CPU-second (CPU time under the {CPU_CLOCK_TICK_S} s clock tick: time more steps)"
+            ),
+        };
         println!(
-            "threads = {threads}: {:.4e} particle-steps/s wall, {:.4e} per CPU-second ({} particles, {} steps timed after {} warm-up steps, wall {wall:.2} s, cpu {cpu:.2} s)",
+            "threads = {threads}: {:.4e} particle-steps/s wall, {cpu_rate} ({} particles, {} steps timed after {} warm-up steps, wall {wall:.2} s, cpu {cpu:.2} s)",
             particle_steps / wall,
-            particle_steps / cpu,
             case.particles.n,
             a.steps,
             a.warmup,

@@ -6,12 +6,16 @@ use super::contact::{
     HistoryRotation, NormalDamping, NormalLaw,
 };
 use super::spin::particle_volume;
-use crate::input::{check_range, read_toml_with_overrides, InputError};
+use crate::input::{apply_overrides, check_range, from_table, read_toml, InputError};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// Smallest t_c / dt accepted (spec dem.md: N_c ≥ 20).
 pub const MIN_STEPS_PER_COLLISION: f64 = 20.0;
+/// Largest magnitude of the derived scales (box volume, particle mass, k_n/m_eff) and of
+/// their inverses: √f64::MAX ≈ 1.3e154, so products of two of them, as the summary forms
+/// (ρ_s d^D γ̇², k_n d^{Δ−1}), stay finite.
+pub const MAX_MAGNITUDE: f64 = 1e150;
 /// Random close packing bounds (3D spheres 0.74 is the FCC limit; 2D disks 0.9069 hexagonal).
 const PHI_MAX_3D: f64 = 0.74;
 const PHI_MAX_2D: f64 = 0.9069;
@@ -186,9 +190,42 @@ pub struct OutputSpec {
     pub checkpoint_every: u64,
 }
 
+/// Which subcommand a case file is for, from its top-level keys.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CaseKind {
+    /// A DEM shear cell (`granflow dem run`): has `[particles]` or `[contact]`.
+    Dem,
+    /// A continuum case (`granflow run`): has `closure`, `[grid]` or a flow table.
+    Continuum,
+    /// Neither: leave the error to the reader that was asked.
+    Unknown,
+}
+
+/// Tell a DEM case file from a continuum one, so that a file given to the wrong subcommand
+/// gets "use `granflow run`" instead of "unknown field `closure`" (issue 9).
+pub fn case_kind(table: &toml::Table) -> CaseKind {
+    let has = |keys: &[&str]| keys.iter().any(|k| table.contains_key(*k));
+    if has(&["particles", "contact"]) {
+        CaseKind::Dem
+    } else if has(&["closure", "closure_overrides", "grid", "chute", "couette", "hopper"]) {
+        CaseKind::Continuum
+    } else {
+        CaseKind::Unknown
+    }
+}
+
 /// Read a case file, apply overrides, validate.
 pub fn load_case(path: &Path, sets: &[String]) -> Result<DemCase, InputError> {
-    let case: DemCase = read_toml_with_overrides(path, sets)?;
+    let mut table: toml::Table = read_toml(path)?;
+    if case_kind(&table) == CaseKind::Continuum {
+        return Err(InputError::Parse {
+            path: path.to_owned(),
+            message: "this is a continuum case file, not a DEM shear cell: use `granflow run`"
+                .into(),
+        });
+    }
+    apply_overrides(path, &mut table, sets)?;
+    let case: DemCase = from_table(path, table)?;
     case.validate(path)?;
     Ok(case)
 }
@@ -293,6 +330,57 @@ impl DemCase {
         }
     }
 
+    /// Box volume N v̄_p / φ (area in 2D), v̄_p the mean particle volume.
+    fn box_volume(&self) -> f64 {
+        let p = &self.particles;
+        let v = |d: f64| particle_volume(self.dimension, 0.5 * d);
+        let mean = (1.0 - p.fraction_large) * v(p.diameter)
+            + p.fraction_large * v(p.diameter * p.size_ratio);
+        p.n as f64 * mean / p.phi
+    }
+
+    /// The box volume and the particle mass within [1/[`MAX_MAGNITUDE`], MAX_MAGNITUDE]:
+    /// `particles.diameter = 1e308` overflowed them to ∞ and the cell grid to "capacity
+    /// overflow" (issue 8).
+    fn check_magnitudes(&self, path: &Path) -> Result<(), InputError> {
+        let p = &self.particles;
+        let d = self.dimension as f64;
+        let vol = self.box_volume();
+        // V ∝ d^D: the diameters that put V at the bounds.
+        let (lo, hi) = (
+            p.diameter * (1.0 / MAX_MAGNITUDE / vol).powf(1.0 / d),
+            p.diameter * (MAX_MAGNITUDE / vol).powf(1.0 / d),
+        );
+        if !(vol.is_finite() && (1.0 / MAX_MAGNITUDE..=MAX_MAGNITUDE).contains(&vol)) {
+            return Err(range_err(
+                path,
+                "particles.diameter",
+                p.diameter,
+                format!(
+                    "allowed range is [{lo:.3e}, {hi:.3e}] for particles.n = {} and particles.phi = {} (box volume within 1e±150)",
+                    p.n, p.phi
+                ),
+            ));
+        }
+        let m = self.small_mass();
+        let (lo, hi) = (
+            p.density / MAX_MAGNITUDE / m,
+            p.density * MAX_MAGNITUDE / m,
+        );
+        if !(m.is_finite() && (1.0 / MAX_MAGNITUDE..=MAX_MAGNITUDE).contains(&m)) {
+            return Err(range_err(
+                path,
+                "particles.density",
+                p.density,
+                format!(
+                    "allowed range is [{lo:.3e}, {hi:.3e}] for particles.diameter = {} (particle mass within 1e±150)",
+                    p.diameter
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Check every value against its allowed range.
     pub fn validate(&self, path: &Path) -> Result<(), InputError> {
         let inf = f64::INFINITY;
@@ -339,8 +427,21 @@ impl DemCase {
             false,
         )?;
         check_range(path, "particles.density", p.density, 0.0, true, inf, true)?;
+        self.check_magnitudes(path)?;
         let c = &self.contact;
         check_range(path, "contact.k_n", c.k_n, 0.0, true, inf, true)?;
+        // k_n/m_eff enters t_c = π/√(k_n/m_eff − γ²/4): beyond the bound it overflows and the
+        // run.dt check below would print a NaN range (issue 8).
+        let m_eff = 0.5 * self.small_mass();
+        check_range(
+            path,
+            "contact.k_n",
+            c.k_n,
+            0.0,
+            true,
+            MAX_MAGNITUDE * m_eff,
+            false,
+        )?;
         check_range(path, "contact.mu", c.mu, 0.0, false, inf, true)?;
         let kt_lo_open = c.mu > 0.0;
         check_range(
@@ -436,6 +537,14 @@ impl DemCase {
         }
         let r = &self.run;
         let t_c = self.collision_time();
+        if !(t_c.is_finite() && t_c > 0.0) {
+            return Err(range_err(
+                path,
+                "contact.k_n",
+                c.k_n,
+                "gives no finite binary collision time with these particles and damping (lower k_n or the damping)",
+            ));
+        }
         check_range(
             path,
             "run.dt",

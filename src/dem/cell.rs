@@ -29,6 +29,14 @@ pub struct Servo {
     pub gain: f64,
 }
 
+/// Largest relative change of the box height in one servo step. The servo law has no bound
+/// of its own: far from the target pressure (p ≫ p_target, or a gain g ≫ 1/dt) it grew the
+/// box by a factor 2 per step until the cell grid asked for 21 GB (issue 8). At 10⁻³ two
+/// particles a diameter apart in y move 10⁻³ d apart per step, well below the overlaps the
+/// contacts resolve, and the box can still change by a factor e in 1000 steps, faster than any
+/// relaxation the servo is set for (1/g ≫ dt).
+pub const MAX_SERVO_STRAIN_PER_STEP: f64 = 1e-3;
+
 /// Error while advancing the cell.
 #[derive(Debug, thiserror::Error)]
 pub enum StepError {
@@ -167,7 +175,8 @@ impl<const D: usize> ShearCell<D> {
         // Servo: dilate y by the pressure error at the start of the step (the servo never
         // defers the kick, so the velocities are at the full step here).
         let dilation = self.servo.map(|servo| {
-            1.0 + servo.gain * dt * (self.pressure() - servo.pressure) / servo.pressure
+            let strain = servo.gain * dt * (self.pressure() - servo.pressure) / servo.pressure;
+            1.0 + strain.clamp(-MAX_SERVO_STRAIN_PER_STEP, MAX_SERVO_STRAIN_PER_STEP)
         });
         self.step += 1;
         let t = self.time();

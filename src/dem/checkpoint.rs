@@ -64,6 +64,15 @@ pub struct Timing {
     pub cpu_s: f64,
 }
 
+/// A checkpoint whose arrays do not fit together: one line naming the file and the field.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: not a usable checkpoint: field `{field}` {problem}", path.display())]
+pub struct CheckpointError {
+    pub path: std::path::PathBuf,
+    pub field: &'static str,
+    pub problem: String,
+}
+
 fn flat<const R: usize>(v: &[SVector<f64, R>]) -> Vec<f64> {
     v.iter().flat_map(|x| x.iter().cloned()).collect()
 }
@@ -118,6 +127,123 @@ impl Checkpoint {
             gr: gr.clone(),
             timing,
         }
+    }
+
+    /// Check that every array has the length `n` particles in `D` dimensions need and that
+    /// every index is in range, so that [`Checkpoint::restore`] and the steps after it cannot
+    /// index out of bounds (a checkpoint edited or cut by hand, or written by another build).
+    /// Values must be finite, radii positive and positions inside the box.
+    pub fn check<const D: usize>(&self, path: &Path, n: usize) -> Result<(), CheckpointError> {
+        let err = |field: &'static str, problem: String| CheckpointError {
+            path: path.to_owned(),
+            field,
+            problem,
+        };
+        let len = |field: &'static str, v: &[f64], want: usize, what: &str| {
+            if v.len() != want {
+                return Err(err(
+                    field,
+                    format!("has {} numbers, expected {want} ({what})", v.len()),
+                ));
+            }
+            match v.iter().position(|x| !x.is_finite()) {
+                Some(k) => Err(err(field, format!("entry {k} is not finite"))),
+                None => Ok(()),
+            }
+        };
+        if self.dimension != D {
+            return Err(err(
+                "dimension",
+                format!("is {}, the case has {D}", self.dimension),
+            ));
+        }
+        let dn = format!("{n} particles × {D}");
+        let spins = format!("{n} particles × 3");
+        len("l", &self.l, D, "one edge per axis")?;
+        if let Some(k) = self.l.iter().position(|&l| l <= 0.0) {
+            return Err(err("l", format!("edge {k} is not positive")));
+        }
+        len("x", &self.x, n * D, &dn)?;
+        len("v", &self.v, n * D, &dn)?;
+        len("f", &self.f, n * D, &dn)?;
+        len("w", &self.w, n * 3, &spins)?;
+        len("t", &self.t, n * 3, &spins)?;
+        len("radius", &self.radius, n, "one per particle")?;
+        if let Some(k) = self.radius.iter().position(|&r| r <= 0.0) {
+            return Err(err("radius", format!("entry {k} is not positive")));
+        }
+        for (k, xk) in self.x.iter().enumerate() {
+            let edge = self.l[k % D];
+            if !(0.0..=edge).contains(xk) {
+                return Err(err(
+                    "x",
+                    format!("entry {k} = {xk} is outside the box [0, {edge}]"),
+                ));
+            }
+        }
+        for (field, v) in [("offset", self.offset), ("rate", self.rate), ("strain", self.strain)] {
+            if !v.is_finite() {
+                return Err(err(field, "is not finite".into()));
+            }
+        }
+        let s = &self.list_start;
+        if s.len() != n + 1 {
+            return Err(err(
+                "list_start",
+                format!("has {} entries, expected {} (particles + 1)", s.len(), n + 1),
+            ));
+        }
+        if s[0] != 0 || s[n] != self.list_j.len() {
+            return Err(err(
+                "list_start",
+                format!(
+                    "runs from {} to {}, expected 0 to {} (the length of list_j)",
+                    s[0],
+                    s[n],
+                    self.list_j.len()
+                ),
+            ));
+        }
+        for i in 0..n {
+            if s[i + 1] < s[i] {
+                return Err(err("list_start", format!("decreases at entry {}", i + 1)));
+            }
+            let row = &self.list_j[s[i]..s[i + 1]];
+            // The half list holds, for each i, neighbours j > i in increasing order.
+            if let Some(&j) = row.iter().find(|&&j| j as usize <= i || j as usize >= n) {
+                return Err(err(
+                    "list_j",
+                    format!("row {i} holds {j}, outside ({i}, {n})"),
+                ));
+            }
+            if row.windows(2).any(|w| w[0] >= w[1]) {
+                return Err(err("list_j", format!("row {i} is not increasing")));
+            }
+        }
+        len(
+            "history",
+            &self.history,
+            self.list_j.len() * D,
+            &format!("{} list pairs × {D}", self.list_j.len()),
+        )?;
+        // A reference is either recorded for every particle or not at all (rebuilt at once).
+        for (field, v) in [("sigma_ref", &self.sigma_ref), ("near_sigma", &self.near_sigma)] {
+            let want = if v.is_empty() { 0 } else { n * D };
+            len(field, v, want, &dn)?;
+        }
+        for (field, v) in [
+            ("tilt_ref", self.tilt_ref),
+            ("ly_ref", self.ly_ref),
+            ("rmax_ref", self.rmax_ref),
+            ("near_tilt", self.near_tilt),
+            ("near_ly", self.near_ly),
+            ("near_rmax", self.near_rmax),
+        ] {
+            if !v.is_finite() {
+                return Err(err(field, "is not finite".into()));
+            }
+        }
+        Ok(())
     }
 
     /// Overwrite the dynamic state of `cell` (built from the same case) with this checkpoint.

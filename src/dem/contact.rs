@@ -36,6 +36,16 @@ impl NormalLaw {
             NormalLaw::Hertz { .. } => 1.5,
         }
     }
+
+    /// Overlap δ at which the spring stores energy `e`: ½ k_n δ² (linear) or
+    /// (2/5) k_n δ^{5/2} (Hertz, ∫ k_n δ^{3/2} dδ). With e = ½ m_eff v² it is the deepest
+    /// overlap of an undamped head-on impact at speed v.
+    pub fn overlap_at_energy(&self, e: f64) -> f64 {
+        match *self {
+            NormalLaw::Linear { k_n } => (2.0 * e / k_n).sqrt(),
+            NormalLaw::Hertz { k_n } => (2.5 * e / k_n).powf(0.4),
+        }
+    }
 }
 
 /// Normal dashpot: how the damping coefficient c (force per normal velocity) is formed.
@@ -303,6 +313,16 @@ mod tests {
             let a = tsuji_alpha(e);
             assert!((hertz_tsuji_collision(a).0 - e).abs() < 1e-6);
         }
+    }
+
+    #[test]
+    fn overlap_at_energy_inverts_the_spring_energy() {
+        // Exact: ½ k δ² and (2/5) k δ^{5/2} at δ = 0.03 give back δ.
+        let d = 0.03f64;
+        let lin = NormalLaw::Linear { k_n: 2e5 };
+        assert!((lin.overlap_at_energy(0.5 * 2e5 * d * d) - d).abs() < 1e-15);
+        let hz = NormalLaw::Hertz { k_n: 3e6 };
+        assert!((hz.overlap_at_energy(0.4 * 3e6 * d.powf(2.5)) - d).abs() < 1e-15);
     }
 
     #[test]

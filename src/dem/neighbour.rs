@@ -27,6 +27,27 @@ pub enum NeighbourError {
     },
 }
 
+/// Most cells per particle in a cell grid. A dense packing needs about one cell per particle;
+/// more cells only cost memory and time, and a dilute box would ask for any number (φ = 1e-5
+/// at N = 4000 spheres: 7e8 cells, 5 GB; φ = 1e-15: more than `usize` holds). Where the
+/// cutoff would give more, the cells are made wider than the cutoff: the ±1 stencil still
+/// covers it, and each cell holds under one particle on average.
+pub const MAX_CELLS_PER_PARTICLE: usize = 4;
+
+/// Cells per axis (1 past `D`) of a grid over the box `l` whose cells are at least `width`
+/// wide and number at most [`MAX_CELLS_PER_PARTICLE`] per particle of `n`.
+pub fn cell_grid<const D: usize>(l: &SVector<f64, D>, width: f64, n: usize) -> [usize; 3] {
+    let cap = (MAX_CELLS_PER_PARTICLE * n.max(1)) as f64;
+    let volume: f64 = l.iter().product();
+    // Π ⌊l_k / w⌋ ≤ V / w^D ≤ cap for w ≥ (V/cap)^{1/D}; the factor covers rounding.
+    let w = width.max((volume / cap).powf(1.0 / D as f64) * (1.0 + 1e-12));
+    let mut nc = [1usize; 3];
+    for (k, nk) in nc.iter_mut().enumerate().take(D) {
+        *nk = ((l[k] / w).floor() as usize).max(1);
+    }
+    nc
+}
+
 /// The half Verlet list (CSR) and the state it was built at.
 #[derive(Clone, Debug, Default)]
 pub struct NeighbourList<const D: usize> {
@@ -98,8 +119,7 @@ impl<const D: usize> NeighbourList<D> {
         let n = x.len();
         let rmax = radius.iter().cloned().fold(0.0, f64::max);
         let rc = 2.0 * rmax + self.skin;
-        let mut nc = [1usize; 3];
-        for (k, nk) in nc.iter_mut().enumerate().take(D) {
+        for k in 0..D {
             if bx.l[k] < 2.0 * rc {
                 return Err(NeighbourError::BoxTooSmall {
                     axis: k,
@@ -107,8 +127,8 @@ impl<const D: usize> NeighbourList<D> {
                     cutoff: rc,
                 });
             }
-            *nk = ((bx.l[k] / rc).floor() as usize).max(1);
         }
+        let nc = cell_grid(&bx.l, rc, n);
         let ncell = nc[0] * nc[1] * nc[2];
         let width: Vec<f64> = (0..D).map(|k| bx.l[k] / nc[k] as f64).collect();
         let cell_coord = |xi: &SVector<f64, D>, k: usize| -> usize {
@@ -359,6 +379,55 @@ mod tests {
     use super::*;
     use crate::dem::rng::Rng;
     use nalgebra::Vector3;
+
+    #[test]
+    fn the_cell_grid_of_a_dilute_box_is_bounded_by_the_particle_count() {
+        // Issue 8: φ = 1e-15 at N = 4000 (box edge 1.3e6 d) overflowed `usize`; φ = 1e-5 asked
+        // for 5 GB. The grid holds at most 4 cells per particle, each at least the cutoff wide.
+        for edge in [30.0, 1.3e4, 1.3e6, 1e150] {
+            let l = Vector3::new(edge, 0.5 * edge, 2.0 * edge);
+            let n = 4000;
+            let nc = cell_grid(&l, 1.5, n);
+            assert!(nc.iter().product::<usize>() <= MAX_CELLS_PER_PARTICLE * n, "{nc:?}");
+            for k in 0..3 {
+                assert!(l[k] / nc[k] as f64 >= 1.5, "{edge}: {nc:?}");
+            }
+        }
+        // A dense box keeps cells of the cutoff (⌊30/1.5⌋ = 20 along x).
+        assert_eq!(cell_grid(&Vector3::new(30.0, 15.0, 60.0), 1.5, 1_000_000)[0], 20);
+    }
+
+    #[test]
+    fn a_sparse_huge_box_lists_every_close_pair() {
+        // 200 particles in a box of edge 1e5 with a few close pairs planted: the capped grid
+        // (cells ≫ cutoff) must still find exactly the brute-force pairs.
+        let mut rng = Rng::new(5);
+        let mut bx = LeesEdwardsBox::new(Vector3::new(1e5, 1e5, 1e5));
+        bx.offset = bx.wrap_offset(3.7e4);
+        let mut x: Vec<Vector3<f64>> = (0..200)
+            .map(|_| Vector3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 1e5)
+            .collect();
+        for k in 0..20 {
+            x[2 * k + 1] = x[2 * k] + Vector3::new(0.4, 0.3, 0.2);
+            for a in 0..3 {
+                x[2 * k + 1][a] = x[2 * k + 1][a].rem_euclid(1e5);
+            }
+        }
+        let r = vec![0.5; x.len()];
+        let mut nl = NeighbourList::new(0.3);
+        nl.build(&x, &r, &bx).unwrap();
+        let mut brute = 0;
+        for i in 0..x.len() {
+            for j in i + 1..x.len() {
+                if bx.min_image(x[i] - x[j]).0.norm() < 1.3 {
+                    brute += 1;
+                }
+            }
+        }
+        assert!(brute >= 20);
+        assert_eq!(nl.pairs(), brute);
+        assert!(nl.cell_start.len() <= MAX_CELLS_PER_PARTICLE * x.len() + 1);
+    }
 
     #[test]
     fn list_matches_brute_force_with_offset() {

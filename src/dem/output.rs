@@ -55,9 +55,10 @@ pub struct RunInfo {
     pub wall_time_s: f64,
     pub packing_wall_time_s: f64,
     pub steps: u64,
-    pub particle_steps_per_second: f64,
+    /// `None` when the time is below the clock's resolution (no rate can be given).
+    pub particle_steps_per_second: Option<f64>,
     pub cpu_time_s: f64,
-    pub particle_steps_per_cpu_second: f64,
+    pub particle_steps_per_cpu_second: Option<f64>,
     pub neighbour_builds: u64,
     pub threads: usize,
     pub collision_time: f64,
@@ -215,15 +216,13 @@ pub fn summarize(case: &DemCase, samples: &[Sample], gr: &PairHistogram, info: &
         "packing_wall_time_s".into(),
         json!(info.packing_wall_time_s),
     );
-    m.insert(
-        "particle_steps_per_second".into(),
-        json!(info.particle_steps_per_second),
-    );
+    if let Some(r) = info.particle_steps_per_second {
+        m.insert("particle_steps_per_second".into(), json!(r));
+    }
     m.insert("cpu_time_s".into(), json!(info.cpu_time_s));
-    m.insert(
-        "particle_steps_per_cpu_second".into(),
-        json!(info.particle_steps_per_cpu_second),
-    );
+    if let Some(r) = info.particle_steps_per_cpu_second {
+        m.insert("particle_steps_per_cpu_second".into(), json!(r));
+    }
     m.insert("neighbour_builds".into(), json!(info.neighbour_builds));
     m.insert("threads".into(), json!(info.threads));
     m.insert(

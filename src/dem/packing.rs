@@ -10,6 +10,7 @@ use super::cell::{Protocol, ShearCell, StepError};
 use super::contact::{restitution_beta, ContactLaw, NormalDamping};
 use super::forces::ForceField;
 use super::lees_edwards::LeesEdwardsBox;
+use super::neighbour::cell_grid;
 use super::particles::Particles;
 use super::rng::Rng;
 use super::spin::Spin;
@@ -21,6 +22,16 @@ const PACKING_RESTITUTION: f64 = 0.1;
 const PACKING_DRAG: f64 = 0.01;
 /// Fraction reached by RSA before growing.
 const RSA_FRACTION: f64 = 0.25;
+
+/// Why a packing could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum PackingError {
+    #[error(transparent)]
+    Step(#[from] StepError),
+    /// Ctrl-C while packing: there is no sheared state yet, so no checkpoint.
+    #[error("interrupted at packing step {step} of {of}: nothing to restart from")]
+    Interrupted { step: u64, of: u64 },
+}
 
 /// What to pack.
 #[derive(Clone, Debug)]
@@ -75,7 +86,7 @@ pub fn box_edge(dimension: usize, solid_volume: f64, phi: f64) -> f64 {
 pub fn pack<const D: usize>(
     params: &PackingParams,
     law: &ContactLaw,
-) -> Result<(Particles<D>, LeesEdwardsBox<D>), StepError> {
+) -> Result<(Particles<D>, LeesEdwardsBox<D>), PackingError> {
     let n = params.radius.len();
     let mut rng = Rng::new(params.seed);
     let p0 = Particles::<D>::new(
@@ -109,6 +120,12 @@ pub fn pack<const D: usize>(
             }
         }
         cell.advance(false)?;
+        if crate::interrupt::requested() {
+            return Err(PackingError::Interrupted {
+                step: step + 1,
+                of: g + params.relax_steps,
+            });
+        }
         for v in cell.p.v.iter_mut() {
             *v *= 1.0 - PACKING_DRAG;
         }
@@ -139,9 +156,7 @@ fn rsa<const D: usize>(
 ) -> Vec<SVector<f64, D>> {
     let n = radius.len();
     let rmax = radius.iter().cloned().fold(0.0, f64::max) * s;
-    let nc: Vec<usize> = (0..D)
-        .map(|k| ((bx.l[k] / (2.0 * rmax)).floor() as usize).max(1))
-        .collect();
+    let nc = cell_grid(&bx.l, 2.0 * rmax, n);
     let ncell: usize = nc.iter().product();
     let mut grid: Vec<Vec<usize>> = vec![Vec::new(); ncell];
     let cell_of = |x: &SVector<f64, D>| -> [isize; 3] {

@@ -13,10 +13,13 @@ use super::particles::Particles;
 use super::rng::Rng;
 use crate::io::pvd::write_pvd;
 use crate::io::vtk_particles::{write_vtu, ParticleFrame};
+use super::health::{self, Diverged, Scales};
+use super::progress::Progress;
+use crate::interrupt::Interrupted;
+use crate::io::paths::{create_dir, WriteError};
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use nalgebra::SVector;
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -167,14 +170,29 @@ pub fn run_case(case: &DemCase, opts: &RunOptions) -> anyhow::Result<serde_json:
     })
 }
 
+/// How the stepping loop ended.
+enum Stop {
+    /// At the last step.
+    End,
+    /// On an interrupt request, after the step in progress.
+    Interrupted,
+    /// The health test of a sample failed at this step.
+    Diverged(u64, Diverged),
+    /// A step could not be taken.
+    Failed(anyhow::Error),
+}
+
 fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<serde_json::Value> {
     let out = &opts.out;
-    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
+    create_dir(out)?;
     let t_pack = Instant::now();
     let identity = restart_identity(case);
     let mut measurer = Measurer::new(case.run.skin);
     let mut samples: Vec<Sample> = Vec::new();
     let mut before = Timing::default();
+    let total = (case.run.duration / case.run.dt).round() as u64;
+    // The last checkpoint known to hold a good state (kept when the run blows up).
+    let mut last_good: Option<(PathBuf, u64)> = None;
     let mut cell = match &opts.restart {
         Some(path) => {
             let ck = Checkpoint::read(path)?;
@@ -184,43 +202,63 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
                     path.display()
                 );
             }
+            ck.check::<D>(path, case.particles.n)?;
+            if ck.step > total {
+                anyhow::bail!(
+                    "{}: the checkpoint is at t = {} (step {}), past run.duration = {}: give a run.duration of at least {} to continue it",
+                    path.display(),
+                    ck.step as f64 * case.run.dt,
+                    ck.step,
+                    case.run.duration,
+                    ck.step as f64 * case.run.dt
+                );
+            }
             samples.clone_from(&ck.samples);
             measurer.gr = ck.gr.clone();
             before = ck.timing;
+            last_good = Some((path.clone(), ck.step));
             restored_cell::<D>(case, &ck)
         }
-        None => initial_cell::<D>(case)?,
+        None => {
+            eprintln!(
+                "packing {} particles to φ = {} ({} growth + {} relaxation steps)",
+                case.particles.n, case.particles.phi, case.packing.growth_steps, case.packing.relax_steps
+            );
+            initial_cell::<D>(case)?
+        }
     };
     let packing_wall = t_pack.elapsed().as_secs_f64();
 
     let prov = crate::provenance::Provenance::now();
     let origin = provenance_lines(&prov, case);
     let ts_path = out.join("timeseries.csv");
-    let mut ts = std::io::BufWriter::new(
-        std::fs::File::create(&ts_path).with_context(|| format!("{}", ts_path.display()))?,
+    // Whole lines only: a run killed at any moment leaves a series `dem plot` can read.
+    let mut ts = std::io::LineWriter::with_capacity(
+        1 << 16,
+        std::fs::File::create(&ts_path).map_err(|reason| WriteError {
+            path: ts_path.clone(),
+            reason,
+        })?,
     );
     write!(ts, "{origin}")?;
     writeln!(ts, "{}", timeseries_header(D))?;
     for s in &samples {
         write_sample(&mut ts, D, s)?;
     }
-    let total = (case.run.duration / case.run.dt).round() as u64;
     let end = opts.max_steps.map_or(total, |m| m.min(total));
     let transient_step = (case.run.transient / case.run.dt).round() as u64;
-    let bar = if std::io::stderr().is_terminal() {
-        ProgressBar::new(end)
-    } else {
-        ProgressBar::with_draw_target(Some(end), ProgressDrawTarget::hidden())
+    let scales = Scales {
+        normal: case.contact_law().normal,
+        m_eff: 0.5 * case.small_mass(),
+        d: case.particles.diameter,
+        n: cell.p.len(),
+        solid_volume: cell.p.solid_volume(),
     };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {msg}  eta {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar.set_position(cell.step);
     let mut vtk_entries: Vec<(f64, String)> = Vec::new();
     let pvd_comment = format!("{} DEM particles: {}", prov.program, prov.command.join(" "));
     let ck_path = out.join("checkpoint.json");
     let start_step = cell.step;
+    let mut progress = Progress::new(start_step, end);
     let t_run = Instant::now();
     let cpu_start = process_cpu_seconds();
     let timing = |cell: &ShearCell<D>| Timing {
@@ -228,36 +266,36 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
         wall_s: before.wall_s + t_run.elapsed().as_secs_f64(),
         cpu_s: before.cpu_s + process_cpu_seconds() - cpu_start,
     };
-    let mut failure: Option<anyhow::Error> = None;
+    let mut stop = Stop::End;
     while cell.step < end {
         let next = cell.step + 1;
-        let measure = next % case.run.sample_every == 0;
+        let sample_now = next % case.run.sample_every == 0;
         let vtk_now = case.output.vtk_every > 0 && next % case.output.vtk_every == 0;
         let ck_now = case.output.checkpoint_every > 0 && next % case.output.checkpoint_every == 0;
+        // A checkpoint and the end are measured too, for the health test of the state kept.
+        let measure = sample_now || ck_now || next == end;
         // Steps that write nothing leave the closing kick to the next step (one pass fewer).
         if let Err(e) = cell.advance_deferred(measure) {
-            failure = Some(anyhow::anyhow!("step {next}: {e}"));
+            stop = Stop::Failed(anyhow::anyhow!("step {next}: {e}"));
             break;
         }
         if vtk_now || ck_now || next == end {
             cell.synchronize();
         }
         if measure {
-            let s = measurer.sample(&cell, next > transient_step);
-            write_sample(&mut ts, D, &s)?;
-            if !(s.p.is_finite() && s.theta.is_finite()) {
-                failure = Some(anyhow::anyhow!(
-                    "diverged at step {next} (t = {}): pressure or temperature is not finite; reduce run.dt",
-                    s.t
-                ));
+            let s = measurer.sample(&cell, sample_now && next > transient_step);
+            if let Err(d) = health::check(&s, &scales) {
+                stop = Stop::Diverged(next, d);
                 break;
             }
-            samples.push(s);
-            bar.set_message(format!("strain {:.2}  p {:.4e}", s.strain, s.p));
+            if sample_now {
+                write_sample(&mut ts, D, &s)?;
+                samples.push(s);
+            }
         }
         if vtk_now {
             let dir = out.join("vtk");
-            std::fs::create_dir_all(&dir)?;
+            create_dir(&dir)?;
             let name = format!("particles_{next:09}.vtu");
             let counts = contact_counts(&cell);
             write_vtu(
@@ -283,35 +321,56 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
                 timing(&cell),
             )
             .write(&ck_path)?;
+            last_good = Some((ck_path.clone(), next));
         }
         if next % 100 == 0 {
-            bar.set_position(next);
+            progress.update(next, cell.strain);
+        }
+        if crate::interrupt::requested() {
+            stop = Stop::Interrupted;
+            break;
         }
     }
-    bar.finish_and_clear();
+    progress.finish();
     ts.flush()?;
     cell.synchronize();
     let total = timing(&cell);
-    Checkpoint::capture(identity, &cell, &samples, &measurer.gr, total).write(&ck_path)?;
-    if let Some(e) = failure {
-        return Err(e.context(format!(
-            "run stopped; outputs so far are in {}",
-            out.display()
-        )));
-    }
-    let particle_steps = total.steps as f64 * cell.p.len() as f64;
-    let info = RunInfo {
-        wall_time_s: total.wall_s,
-        packing_wall_time_s: packing_wall,
-        steps: cell.step,
-        particle_steps_per_second: particle_steps / total.wall_s,
-        cpu_time_s: total.cpu_s,
-        particle_steps_per_cpu_second: particle_steps / total.cpu_s,
-        neighbour_builds: cell.forces.nlist.builds,
-        threads: rayon::current_num_threads(),
-        collision_time: case.collision_time(),
+    let kept = |last_good: &Option<(PathBuf, u64)>| match last_good {
+        Some((path, step)) => format!("the last good checkpoint is {} (step {step})", path.display()),
+        None => "no checkpoint was written".to_owned(),
     };
-    let summary = summarize(case, &samples, &measurer.gr, &info);
+    match stop {
+        Stop::End => {}
+        Stop::Interrupted => {
+            // The steps since the last sample were not tested: test the state kept (its
+            // kinetic part is current; the contact sums are the last measured).
+            if let Err(d) = health::check(&measurer.sample(&cell, false), &scales) {
+                return Err(diverged(case, &cell, cell.step, &d, &kept(&last_good)));
+            }
+            Checkpoint::capture(identity, &cell, &samples, &measurer.gr, total).write(&ck_path)?;
+            let mut summary = partial_summary(case, &samples, &measurer, &info(case, &cell, total, packing_wall));
+            summary["status"] = "interrupted".into();
+            write_json(&out.join("summary.json"), &summary)?;
+            return Err(Interrupted {
+                what: format!("step {} of {end}", cell.step),
+                checkpoint: ck_path,
+            }
+            .into());
+        }
+        Stop::Diverged(step, d) => {
+            return Err(diverged(case, &cell, step, &d, &kept(&last_good)));
+        }
+        Stop::Failed(e) => {
+            return Err(e.context(format!(
+                "run stopped ({}); outputs so far are in {}",
+                kept(&last_good),
+                out.display()
+            )));
+        }
+    }
+    Checkpoint::capture(identity, &cell, &samples, &measurer.gr, total).write(&ck_path)?;
+    let mut summary = summarize(case, &samples, &measurer.gr, &info(case, &cell, total, packing_wall));
+    summary["status"] = "complete".into();
     write_json(&out.join("summary.json"), &summary)?;
     write_gr(
         &out.join("g_r.csv"),
@@ -321,6 +380,69 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
         case.mean_diameter(),
     )?;
     Ok(summary)
+}
+
+/// The one-line error of a run that blew up at `step`: the cause, what to change, and which
+/// checkpoint was kept.
+fn diverged<const D: usize>(
+    case: &DemCase,
+    cell: &ShearCell<D>,
+    step: u64,
+    d: &Diverged,
+    kept: &str,
+) -> anyhow::Error {
+    let t_c = case.collision_time();
+    anyhow::anyhow!(
+        "step {step} (t = {:.6e}, strain {:.4}): the run blew up: {d}: the contacts or the time step cannot resolve this flow (dt = t_c/{:.0}, strain per step γ̇·dt = {:.3e}): lower shear.rate or run.dt, or stiffen contact.k_n; {kept}",
+        step as f64 * case.run.dt,
+        cell.strain,
+        t_c / case.run.dt,
+        case.rate_scale() * case.run.dt
+    )
+}
+
+/// Facts of the run for the summary.
+fn info<const D: usize>(case: &DemCase, cell: &ShearCell<D>, total: Timing, packing_wall: f64) -> RunInfo {
+    let particle_steps = total.steps as f64 * cell.p.len() as f64;
+    RunInfo {
+        wall_time_s: total.wall_s,
+        packing_wall_time_s: packing_wall,
+        steps: cell.step,
+        particle_steps_per_second: per_second(particle_steps, total.wall_s),
+        cpu_time_s: total.cpu_s,
+        particle_steps_per_cpu_second: per_second(particle_steps, total.cpu_s),
+        neighbour_builds: cell.forces.nlist.builds,
+        threads: rayon::current_num_threads(),
+        collision_time: case.collision_time(),
+    }
+}
+
+/// The summary of an interrupted run: the averages so far where the window already holds
+/// enough samples for them (as many as a case must ask for: two blocks of two), else the
+/// facts of the run alone.
+fn partial_summary(case: &DemCase, samples: &[Sample], m: &Measurer, info: &RunInfo) -> serde_json::Value {
+    let window = samples.iter().filter(|s| s.t >= case.run.transient).count();
+    if window >= 2 * case.run.blocks {
+        return summarize(case, samples, &m.gr, info);
+    }
+    serde_json::json!({
+        "samples_averaged": 0,
+        "samples_in_window": window,
+        "note": format!("no averages yet: the window (t ≥ run.transient = {}) holds {window} samples, {} are needed", case.run.transient, 2 * case.run.blocks),
+        "steps": info.steps,
+        "wall_time_s": info.wall_time_s,
+        "inputs": serde_json::to_value(case).unwrap_or_default(),
+        "provenance": serde_json::to_value(crate::provenance::Provenance::now()).unwrap_or_default(),
+    })
+}
+
+/// Resolution of [`process_cpu_seconds`]: one clock tick (USER_HZ = 100).
+pub const CPU_CLOCK_TICK_S: f64 = 0.01;
+
+/// `count / seconds`, or `None` when the time is below a clock tick (a rate from it would be
+/// noise, or ∞ for a run shorter than a tick: issue 8, "inf per CPU-second").
+pub fn per_second(count: f64, seconds: f64) -> Option<f64> {
+    (seconds >= CPU_CLOCK_TICK_S).then(|| count / seconds)
 }
 
 /// CPU time (user + system) of this process so far, from /proc/self/stat (Linux; NaN
@@ -344,8 +466,7 @@ pub fn process_cpu_seconds() -> f64 {
 }
 
 fn write_json(path: &Path, v: &serde_json::Value) -> anyhow::Result<()> {
-    std::fs::write(path, serde_json::to_string_pretty(v)?)
-        .with_context(|| format!("{}: cannot write", path.display()))
+    Ok(crate::io::paths::write_file(path, serde_json::to_string_pretty(v)?)?)
 }
 
 /// `#` lines that open each CSV of a run: the program, the command line and every input (as
