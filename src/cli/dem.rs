@@ -1,7 +1,7 @@
 //! `granflow dem ...`: run DEM shear-cell cases, the benchmark, and time-series figures.
 
 use crate::dem::case::load_case;
-use crate::dem::run::{per_second, run_case, RunOptions, CPU_CLOCK_TICK_S};
+use crate::dem::run::{per_second, run_case, RunOptions, MIN_CPU_TIME_S};
 use crate::dem::timeseries::{binned_means, TimeSeries};
 use crate::io::plot::{write_figure, Panel, Series};
 use anyhow::bail;
@@ -267,10 +267,10 @@ fn bench(a: BenchArgs) -> anyhow::Result<()> {
         let cpu = num(&summary, "cpu_time_s") - warm_cpu;
         let particle_steps = (a.steps * case.particles.n as u64) as f64;
         // A wall-clock rate is always measurable; a CPU time under one clock tick is not.
-        let cpu_rate = match per_second(particle_steps, cpu) {
+        let cpu_rate = match per_second(particle_steps, cpu, MIN_CPU_TIME_S) {
             Some(r) => format!("{r:.4e} per CPU-second"),
             None => format!(
-                "no rate per CPU-second (CPU time under the {CPU_CLOCK_TICK_S} s clock tick: time more steps)"
+                "no rate per CPU-second (CPU time under {MIN_CPU_TIME_S} s, ten clock ticks: time more steps)"
             ),
         };
         println!(

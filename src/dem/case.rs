@@ -230,6 +230,15 @@ pub fn load_case(path: &Path, sets: &[String]) -> Result<DemCase, InputError> {
     Ok(case)
 }
 
+/// A number for an error line: as written when short, in exponent form when it would run to
+/// many digits (`1e308`, not 309 characters).
+fn short(x: f64) -> String {
+    [x.to_string(), format!("{x:e}")]
+        .into_iter()
+        .find(|s| s.len() <= 12)
+        .unwrap_or_else(|| format!("{x:.4e}"))
+}
+
 fn range_err(
     path: &Path,
     key: &str,
@@ -330,12 +339,11 @@ impl DemCase {
         }
     }
 
-    /// Box volume N v̄_p / φ (area in 2D), v̄_p the mean particle volume.
-    fn box_volume(&self) -> f64 {
+    /// Box volume N v̄_p / φ (area in 2D) for small diameter `d`, v̄_p the mean particle volume.
+    fn box_volume(&self, d: f64) -> f64 {
         let p = &self.particles;
         let v = |d: f64| particle_volume(self.dimension, 0.5 * d);
-        let mean = (1.0 - p.fraction_large) * v(p.diameter)
-            + p.fraction_large * v(p.diameter * p.size_ratio);
+        let mean = (1.0 - p.fraction_large) * v(d) + p.fraction_large * v(d * p.size_ratio);
         p.n as f64 * mean / p.phi
     }
 
@@ -344,37 +352,35 @@ impl DemCase {
     /// overflow" (issue 8).
     fn check_magnitudes(&self, path: &Path) -> Result<(), InputError> {
         let p = &self.particles;
-        let d = self.dimension as f64;
-        let vol = self.box_volume();
-        // V ∝ d^D: the diameters that put V at the bounds.
-        let (lo, hi) = (
-            p.diameter * (1.0 / MAX_MAGNITUDE / vol).powf(1.0 / d),
-            p.diameter * (MAX_MAGNITUDE / vol).powf(1.0 / d),
-        );
-        if !(vol.is_finite() && (1.0 / MAX_MAGNITUDE..=MAX_MAGNITUDE).contains(&vol)) {
+        let inside = |x: f64| (1.0 / MAX_MAGNITUDE..=MAX_MAGNITUDE).contains(&x);
+        // V = V(1) d^D: the diameters that put V at the bounds.
+        let v1 = self.box_volume(1.0);
+        let root = |x: f64| x.powf(1.0 / self.dimension as f64);
+        if !inside(self.box_volume(p.diameter)) {
             return Err(range_err(
                 path,
                 "particles.diameter",
-                p.diameter,
+                short(p.diameter),
                 format!(
-                    "allowed range is [{lo:.3e}, {hi:.3e}] for particles.n = {} and particles.phi = {} (box volume within 1e±150)",
-                    p.n, p.phi
+                    "allowed range is [{}, {}] for particles.n = {} and particles.phi = {} (box volume within 1e±150)",
+                    short(root(1.0 / (MAX_MAGNITUDE * v1))),
+                    short(root(MAX_MAGNITUDE / v1)),
+                    p.n,
+                    short(p.phi)
                 ),
             ));
         }
-        let m = self.small_mass();
-        let (lo, hi) = (
-            p.density / MAX_MAGNITUDE / m,
-            p.density * MAX_MAGNITUDE / m,
-        );
-        if !(m.is_finite() && (1.0 / MAX_MAGNITUDE..=MAX_MAGNITUDE).contains(&m)) {
+        let vp = particle_volume(self.dimension, 0.5 * p.diameter);
+        if !inside(p.density * vp) {
             return Err(range_err(
                 path,
                 "particles.density",
-                p.density,
+                short(p.density),
                 format!(
-                    "allowed range is [{lo:.3e}, {hi:.3e}] for particles.diameter = {} (particle mass within 1e±150)",
-                    p.diameter
+                    "allowed range is [{}, {}] for particles.diameter = {} (particle mass within 1e±150)",
+                    short(1.0 / (MAX_MAGNITUDE * vp)),
+                    short(MAX_MAGNITUDE / vp),
+                    short(p.diameter)
                 ),
             ));
         }
@@ -432,16 +438,18 @@ impl DemCase {
         check_range(path, "contact.k_n", c.k_n, 0.0, true, inf, true)?;
         // k_n/m_eff enters t_c = π/√(k_n/m_eff − γ²/4): beyond the bound it overflows and the
         // run.dt check below would print a NaN range (issue 8).
-        let m_eff = 0.5 * self.small_mass();
-        check_range(
-            path,
-            "contact.k_n",
-            c.k_n,
-            0.0,
-            true,
-            MAX_MAGNITUDE * m_eff,
-            false,
-        )?;
+        let k_max = MAX_MAGNITUDE * 0.5 * self.small_mass();
+        if c.k_n > k_max {
+            return Err(range_err(
+                path,
+                "contact.k_n",
+                short(c.k_n),
+                format!(
+                    "allowed range is (0, {}] for these particles (k_n/m_eff ≤ 1e150)",
+                    short(k_max)
+                ),
+            ));
+        }
         check_range(path, "contact.mu", c.mu, 0.0, false, inf, true)?;
         let kt_lo_open = c.mu > 0.0;
         check_range(
@@ -541,7 +549,7 @@ impl DemCase {
             return Err(range_err(
                 path,
                 "contact.k_n",
-                c.k_n,
+                short(c.k_n),
                 "gives no finite binary collision time with these particles and damping (lower k_n or the damping)",
             ));
         }

@@ -36,13 +36,24 @@ pub enum Diverged {
     #[error("{quantity} is not finite")]
     NonFinite { quantity: &'static str },
     #[error(
-        "impacts at the sampled Θ = {theta:.3e} overlap by ≈ {overlap:.3} d (limit {MAX_OVERLAP} d)"
+        "impacts at the sampled Θ = {theta:.3e} overlap by ≈ {} d (limit {MAX_OVERLAP} d)",
+        readable(*overlap)
     )]
     FastImpacts { theta: f64, overlap: f64 },
     #[error(
-        "the contacts' elastic energy means overlaps of ≈ {overlap:.3} d (limit {MAX_OVERLAP} d)"
+        "the contacts' elastic energy means overlaps of ≈ {} d (limit {MAX_OVERLAP} d)",
+        readable(*overlap)
     )]
     DeepContacts { overlap: f64 },
+}
+
+/// Four significant digits, in exponent form outside [10⁻³, 10⁴).
+pub fn readable(x: f64) -> String {
+    if (1e-3..1e4).contains(&x.abs()) {
+        format!("{x:.4}")
+    } else {
+        format!("{x:.3e}")
+    }
 }
 
 /// Test one sample (module note).

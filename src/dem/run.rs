@@ -393,9 +393,9 @@ fn diverged<const D: usize>(
 ) -> anyhow::Error {
     let t_c = case.collision_time();
     anyhow::anyhow!(
-        "step {step} (t = {:.6e}, strain {:.4}): the run blew up: {d}: the contacts or the time step cannot resolve this flow (dt = t_c/{:.0}, strain per step γ̇·dt = {:.3e}): lower shear.rate or run.dt, or stiffen contact.k_n; {kept}",
+        "step {step} (t = {:.6e}, strain {}): the run blew up: {d}: the contacts or the time step cannot resolve this flow (dt = t_c/{:.0}, strain per step γ̇·dt = {:.3e}): lower shear.rate or run.dt, or stiffen contact.k_n; {kept}",
         step as f64 * case.run.dt,
-        cell.strain,
+        health::readable(cell.strain),
         t_c / case.run.dt,
         case.rate_scale() * case.run.dt
     )
@@ -408,9 +408,9 @@ fn info<const D: usize>(case: &DemCase, cell: &ShearCell<D>, total: Timing, pack
         wall_time_s: total.wall_s,
         packing_wall_time_s: packing_wall,
         steps: cell.step,
-        particle_steps_per_second: per_second(particle_steps, total.wall_s),
+        particle_steps_per_second: per_second(particle_steps, total.wall_s, 0.0),
         cpu_time_s: total.cpu_s,
-        particle_steps_per_cpu_second: per_second(particle_steps, total.cpu_s),
+        particle_steps_per_cpu_second: per_second(particle_steps, total.cpu_s, MIN_CPU_TIME_S),
         neighbour_builds: cell.forces.nlist.builds,
         threads: rayon::current_num_threads(),
         collision_time: case.collision_time(),
@@ -436,15 +436,15 @@ fn partial_summary(case: &DemCase, samples: &[Sample], m: &Measurer, info: &RunI
     })
 }
 
-/// Resolution of [`process_cpu_seconds`]: one clock tick (USER_HZ = 100).
-pub const CPU_CLOCK_TICK_S: f64 = 0.01;
+/// Shortest CPU time a rate is given for: ten ticks of [`process_cpu_seconds`]'s clock
+/// (USER_HZ = 100), so that the rate is good to 10 %; below it a rate is noise, or ∞ for a
+/// run shorter than a tick (issue 8: "inf per CPU-second").
+pub const MIN_CPU_TIME_S: f64 = 0.1;
 
-/// `count / seconds`, or `None` when the time is below a clock tick (a rate from it would be
-/// noise, or ∞ for a run shorter than a tick: issue 8, "inf per CPU-second").
-pub fn per_second(count: f64, seconds: f64) -> Option<f64> {
-    (seconds >= CPU_CLOCK_TICK_S).then(|| count / seconds)
+/// `count / seconds`, or `None` when `seconds` is under `resolution` (no usable rate).
+pub fn per_second(count: f64, seconds: f64, resolution: f64) -> Option<f64> {
+    (seconds >= resolution && seconds > 0.0).then(|| count / seconds)
 }
-
 /// CPU time (user + system) of this process so far, from /proc/self/stat (Linux; NaN
 /// elsewhere). On a shared machine wall time overstates the cost, so the benchmark reports both.
 pub fn process_cpu_seconds() -> f64 {
