@@ -13,7 +13,12 @@ fn case_path() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/inputs/dem/small-3d.toml")
 }
 
-fn run(out: &Path, restart: Option<&Path>, sets: &[&str], max_steps: Option<u64>) -> anyhow::Result<Value> {
+fn run(
+    out: &Path,
+    restart: Option<&Path>,
+    sets: &[&str],
+    max_steps: Option<u64>,
+) -> anyhow::Result<Value> {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let case = load_case(&case_path(), &sets)?;
     run_case(
@@ -40,7 +45,10 @@ fn a_checkpoint_with_arrays_that_do_not_fit_is_a_one_line_error_naming_the_file_
     run(&dir.path().join("first"), None, &[], Some(200)).unwrap();
     let text = std::fs::read_to_string(dir.path().join("first/checkpoint.json")).unwrap();
     let good: Value = serde_json::from_str(&text).unwrap();
-    assert!(!good["list_j"].as_array().unwrap().is_empty(), "no pairs to corrupt");
+    assert!(
+        !good["list_j"].as_array().unwrap().is_empty(),
+        "no pairs to corrupt"
+    );
     let pop = |field: &'static str| {
         move |v: &mut Value| {
             v[field].as_array_mut().unwrap().pop();
@@ -55,10 +63,22 @@ fn a_checkpoint_with_arrays_that_do_not_fit_is_a_one_line_error_naming_the_file_
         ("radius shortened", "`radius`", Box::new(pop("radius"))),
         ("history shortened", "`history`", Box::new(pop("history"))),
         ("list_j shortened", "list_j", Box::new(pop("list_j"))),
-        ("list_start shortened", "`list_start`", Box::new(pop("list_start"))),
+        (
+            "list_start shortened",
+            "`list_start`",
+            Box::new(pop("list_start")),
+        ),
         ("l shortened", "`l`", Box::new(pop("l"))),
-        ("sigma_ref shortened", "`sigma_ref`", Box::new(pop("sigma_ref"))),
-        ("near_sigma shortened", "`near_sigma`", Box::new(pop("near_sigma"))),
+        (
+            "sigma_ref shortened",
+            "`sigma_ref`",
+            Box::new(pop("sigma_ref")),
+        ),
+        (
+            "near_sigma shortened",
+            "`near_sigma`",
+            Box::new(pop("near_sigma")),
+        ),
         (
             "a neighbour index past the last particle",
             "`list_j`",
@@ -97,10 +117,18 @@ fn a_restart_asked_to_end_before_the_checkpoint_is_refused() {
     let ck = dir.path().join("first/checkpoint.json");
     let line = restart_error(dir.path(), &ck, &["run.duration=0.2"]);
     assert!(
-        line.contains("checkpoint.json") && line.contains("run.duration = 0.2") && line.contains("t = 0.3"),
+        line.contains("checkpoint.json")
+            && line.contains("run.duration = 0.2")
+            && line.contains("t = 0.3"),
         "{line}"
     );
     // Continuing to a later end is what a restart is for.
-    let s = run(&dir.path().join("later"), Some(&ck), &["run.duration=0.4"], None).unwrap();
+    let s = run(
+        &dir.path().join("later"),
+        Some(&ck),
+        &["run.duration=0.4"],
+        None,
+    )
+    .unwrap();
     assert_eq!(s["steps"], 800);
 }

@@ -183,7 +183,9 @@ fn print_headline(s: &serde_json::Value) {
     if s.get("g_storage").is_some() {
         // Oscillatory shear: the mean stress and τ/p average over a cycle to ~0 and mean
         // nothing; the moduli and the strain amplitude are the result (issue 9).
-        let amplitude = s["inputs"]["shear"]["amplitude"].as_f64().unwrap_or(f64::NAN);
+        let amplitude = s["inputs"]["shear"]["amplitude"]
+            .as_f64()
+            .unwrap_or(f64::NAN);
         println!(
             "G' = {:.6e} ± {:.2e}   G'' = {:.6e} ± {:.2e}   strain amplitude γ0 = {amplitude}   cycles averaged = {}   p = {:.6e} ± {:.2e}   theta = {:.6e} ± {:.2e}   Z = {:.3}",
             g("g_storage"),

@@ -207,7 +207,14 @@ pub fn case_kind(table: &toml::Table) -> CaseKind {
     let has = |keys: &[&str]| keys.iter().any(|k| table.contains_key(*k));
     if has(&["particles", "contact"]) {
         CaseKind::Dem
-    } else if has(&["closure", "closure_overrides", "grid", "chute", "couette", "hopper"]) {
+    } else if has(&[
+        "closure",
+        "closure_overrides",
+        "grid",
+        "chute",
+        "couette",
+        "hopper",
+    ]) {
         CaseKind::Continuum
     } else {
         CaseKind::Unknown

@@ -181,7 +181,11 @@ impl Checkpoint {
                 ));
             }
         }
-        for (field, v) in [("offset", self.offset), ("rate", self.rate), ("strain", self.strain)] {
+        for (field, v) in [
+            ("offset", self.offset),
+            ("rate", self.rate),
+            ("strain", self.strain),
+        ] {
             if !v.is_finite() {
                 return Err(err(field, "is not finite".into()));
             }
@@ -190,7 +194,11 @@ impl Checkpoint {
         if s.len() != n + 1 {
             return Err(err(
                 "list_start",
-                format!("has {} entries, expected {} (particles + 1)", s.len(), n + 1),
+                format!(
+                    "has {} entries, expected {} (particles + 1)",
+                    s.len(),
+                    n + 1
+                ),
             ));
         }
         if s[0] != 0 || s[n] != self.list_j.len() {
@@ -227,7 +235,10 @@ impl Checkpoint {
             &format!("{} list pairs × {D}", self.list_j.len()),
         )?;
         // A reference is either recorded for every particle or not at all (rebuilt at once).
-        for (field, v) in [("sigma_ref", &self.sigma_ref), ("near_sigma", &self.near_sigma)] {
+        for (field, v) in [
+            ("sigma_ref", &self.sigma_ref),
+            ("near_sigma", &self.near_sigma),
+        ] {
             let want = if v.is_empty() { 0 } else { n * D };
             len(field, v, want, &dn)?;
         }

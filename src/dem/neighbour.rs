@@ -388,13 +388,19 @@ mod tests {
             let l = Vector3::new(edge, 0.5 * edge, 2.0 * edge);
             let n = 4000;
             let nc = cell_grid(&l, 1.5, n);
-            assert!(nc.iter().product::<usize>() <= MAX_CELLS_PER_PARTICLE * n, "{nc:?}");
+            assert!(
+                nc.iter().product::<usize>() <= MAX_CELLS_PER_PARTICLE * n,
+                "{nc:?}"
+            );
             for k in 0..3 {
                 assert!(l[k] / nc[k] as f64 >= 1.5, "{edge}: {nc:?}");
             }
         }
         // A dense box keeps cells of the cutoff (⌊30/1.5⌋ = 20 along x).
-        assert_eq!(cell_grid(&Vector3::new(30.0, 15.0, 60.0), 1.5, 1_000_000)[0], 20);
+        assert_eq!(
+            cell_grid(&Vector3::new(30.0, 15.0, 60.0), 1.5, 1_000_000)[0],
+            20
+        );
     }
 
     #[test]

@@ -117,7 +117,10 @@ mod tests {
         p.bar = None;
         p.start = Instant::now() - std::time::Duration::from_secs(10);
         let line = p.line(250, 1.25, Instant::now());
-        assert!(line.starts_with("step 250/1000 (25 %)  strain 1.25  2.5"), "{line}");
+        assert!(
+            line.starts_with("step 250/1000 (25 %)  strain 1.25  2.5"),
+            "{line}"
+        );
         assert!(line.ends_with("eta 30 s"), "{line}");
     }
 }

@@ -5,18 +5,18 @@ use super::case::{DemCase, ShearSpec};
 use super::cell::{Protocol, Servo, ShearCell};
 use super::checkpoint::{Checkpoint, Timing};
 use super::forces::ForceField;
+use super::health::{self, Diverged, Scales};
 use super::lees_edwards::LeesEdwardsBox;
 use super::measure::{contact_counts, Measurer, Sample};
 use super::output::{summarize, timeseries_header, write_sample, RunInfo};
 use super::packing::{bidisperse_radii, pack, PackingParams};
 use super::particles::Particles;
-use super::rng::Rng;
-use crate::io::pvd::write_pvd;
-use crate::io::vtk_particles::{write_vtu, ParticleFrame};
-use super::health::{self, Diverged, Scales};
 use super::progress::Progress;
+use super::rng::Rng;
 use crate::interrupt::Interrupted;
 use crate::io::paths::{create_dir, WriteError};
+use crate::io::pvd::write_pvd;
+use crate::io::vtk_particles::{write_vtu, ParticleFrame};
 use anyhow::Context;
 use nalgebra::SVector;
 use std::io::Write;
@@ -222,7 +222,10 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
         None => {
             eprintln!(
                 "packing {} particles to φ = {} ({} growth + {} relaxation steps)",
-                case.particles.n, case.particles.phi, case.packing.growth_steps, case.packing.relax_steps
+                case.particles.n,
+                case.particles.phi,
+                case.packing.growth_steps,
+                case.packing.relax_steps
             );
             initial_cell::<D>(case)?
         }
@@ -336,7 +339,10 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
     cell.synchronize();
     let total = timing(&cell);
     let kept = |last_good: &Option<(PathBuf, u64)>| match last_good {
-        Some((path, step)) => format!("the last good checkpoint is {} (step {step})", path.display()),
+        Some((path, step)) => format!(
+            "the last good checkpoint is {} (step {step})",
+            path.display()
+        ),
         None => "no checkpoint was written".to_owned(),
     };
     match stop {
@@ -348,7 +354,12 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
                 return Err(diverged(case, &cell, cell.step, &d, &kept(&last_good)));
             }
             Checkpoint::capture(identity, &cell, &samples, &measurer.gr, total).write(&ck_path)?;
-            let mut summary = partial_summary(case, &samples, &measurer, &info(case, &cell, total, packing_wall));
+            let mut summary = partial_summary(
+                case,
+                &samples,
+                &measurer,
+                &info(case, &cell, total, packing_wall),
+            );
             summary["status"] = "interrupted".into();
             write_json(&out.join("summary.json"), &summary)?;
             return Err(Interrupted {
@@ -369,7 +380,12 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
         }
     }
     Checkpoint::capture(identity, &cell, &samples, &measurer.gr, total).write(&ck_path)?;
-    let mut summary = summarize(case, &samples, &measurer.gr, &info(case, &cell, total, packing_wall));
+    let mut summary = summarize(
+        case,
+        &samples,
+        &measurer.gr,
+        &info(case, &cell, total, packing_wall),
+    );
     summary["status"] = "complete".into();
     write_json(&out.join("summary.json"), &summary)?;
     write_gr(
@@ -392,8 +408,16 @@ fn diverged<const D: usize>(
     kept: &str,
 ) -> anyhow::Error {
     let t_c = case.collision_time();
+    // The packed box is cubic and the servo moves only L_y: L_y/L_x is its growth.
+    let servo = match case.servo {
+        Some(_) => format!(
+            ", or a servo.pressure the flow can reach (the servo has made the box {}× as tall)",
+            health::readable(cell.bx.l[1] / cell.bx.l[0])
+        ),
+        None => String::new(),
+    };
     anyhow::anyhow!(
-        "step {step} (t = {:.6e}, strain {}): the run blew up: {d}: the contacts or the time step cannot resolve this flow (dt = t_c/{:.0}, strain per step γ̇·dt = {:.3e}): lower shear.rate or run.dt, or stiffen contact.k_n; {kept}",
+        "step {step} (t = {:.6e}, strain {}): the run blew up: {d}: the contacts or the time step cannot resolve this flow (dt = t_c/{:.0}, strain per step γ̇·dt = {:.3e}): lower shear.rate or run.dt, or stiffen contact.k_n{servo}; {kept}",
         step as f64 * case.run.dt,
         health::readable(cell.strain),
         t_c / case.run.dt,
@@ -402,7 +426,12 @@ fn diverged<const D: usize>(
 }
 
 /// Facts of the run for the summary.
-fn info<const D: usize>(case: &DemCase, cell: &ShearCell<D>, total: Timing, packing_wall: f64) -> RunInfo {
+fn info<const D: usize>(
+    case: &DemCase,
+    cell: &ShearCell<D>,
+    total: Timing,
+    packing_wall: f64,
+) -> RunInfo {
     let particle_steps = total.steps as f64 * cell.p.len() as f64;
     RunInfo {
         wall_time_s: total.wall_s,
@@ -420,7 +449,12 @@ fn info<const D: usize>(case: &DemCase, cell: &ShearCell<D>, total: Timing, pack
 /// The summary of an interrupted run: the averages so far where the window already holds
 /// enough samples for them (as many as a case must ask for: two blocks of two), else the
 /// facts of the run alone.
-fn partial_summary(case: &DemCase, samples: &[Sample], m: &Measurer, info: &RunInfo) -> serde_json::Value {
+fn partial_summary(
+    case: &DemCase,
+    samples: &[Sample],
+    m: &Measurer,
+    info: &RunInfo,
+) -> serde_json::Value {
     let window = samples.iter().filter(|s| s.t >= case.run.transient).count();
     if window >= 2 * case.run.blocks {
         return summarize(case, samples, &m.gr, info);
@@ -466,7 +500,10 @@ pub fn process_cpu_seconds() -> f64 {
 }
 
 fn write_json(path: &Path, v: &serde_json::Value) -> anyhow::Result<()> {
-    Ok(crate::io::paths::write_file(path, serde_json::to_string_pretty(v)?)?)
+    Ok(crate::io::paths::write_file(
+        path,
+        serde_json::to_string_pretty(v)?,
+    )?)
 }
 
 /// `#` lines that open each CSV of a run: the program, the command line and every input (as
