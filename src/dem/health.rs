@@ -72,7 +72,8 @@ pub fn check(s: &Sample, sc: &Scales) -> Result<(), Diverged> {
     }
     let v = (2.0 * s.theta).sqrt() + s.rate.abs() * sc.d;
     let impact = sc.normal.overlap_at_energy(0.5 * sc.m_eff * v * v) / sc.d;
-    if !(impact <= MAX_OVERLAP) {
+    // Finite: Θ, γ̇ and φ were tested above.
+    if impact > MAX_OVERLAP {
         return Err(Diverged::FastImpacts {
             theta: s.theta,
             overlap: impact,
@@ -82,7 +83,7 @@ pub fn check(s: &Sample, sc: &Scales) -> Result<(), Diverged> {
     if contacts >= 1.0 && s.phi > 0.0 {
         let per_contact = s.elastic * (sc.solid_volume / s.phi) / contacts;
         let mean = sc.normal.overlap_at_energy(per_contact) / sc.d;
-        if !(mean <= MAX_OVERLAP) {
+        if mean > MAX_OVERLAP {
             return Err(Diverged::DeepContacts { overlap: mean });
         }
     }

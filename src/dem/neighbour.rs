@@ -414,10 +414,7 @@ mod tests {
             .map(|_| Vector3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 1e5)
             .collect();
         for k in 0..20 {
-            x[2 * k + 1] = x[2 * k] + Vector3::new(0.4, 0.3, 0.2);
-            for a in 0..3 {
-                x[2 * k + 1][a] = x[2 * k + 1][a].rem_euclid(1e5);
-            }
+            x[2 * k + 1] = (x[2 * k] + Vector3::new(0.4, 0.3, 0.2)).map(|c| c.rem_euclid(1e5));
         }
         let r = vec![0.5; x.len()];
         let mut nl = NeighbourList::new(0.3);
