@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 #[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum DissipationLength {
     /// L = d.
-    None,
+    None {},
     /// L/d = max(1, ½ c G^(1/3) γ̇ d/√Θ).
     JenkinsBerzi {
         /// Order-one constant c (≈ 0.5 in SedFoam's implementation).
@@ -24,7 +24,7 @@ impl DissipationLength {
     /// L/d at G = φ g0, shear rate γ̇, temperature Θ and diameter d.
     pub fn ratio(&self, g: f64, shear_rate: f64, theta: f64, d: f64) -> f64 {
         match *self {
-            DissipationLength::None => 1.0,
+            DissipationLength::None {} => 1.0,
             DissipationLength::JenkinsBerzi { c } => {
                 if theta <= 0.0 {
                     return 1.0;
@@ -45,6 +45,6 @@ mod tests {
         assert_eq!(m.ratio(0.1, 1.0, 1.0, 1.0), 1.0); // dilute: L = d
                                                       // Dense and cold: ½·0.5·8^(1/3)·10/√0.01 = 0.25·2·100 = 50.
         assert!((m.ratio(8.0, 10.0, 0.01, 1.0) - 50.0).abs() < 1e-12);
-        assert_eq!(DissipationLength::None.ratio(8.0, 10.0, 0.01, 1.0), 1.0);
+        assert_eq!(DissipationLength::None {}.ratio(8.0, 10.0, 0.01, 1.0), 1.0);
     }
 }

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum FrictionalModel {
-    None,
+    None {},
     /// Schaeffer (J. Diff. Eq. 66, 19, 1987) as in MFIX:
     /// p_f = A (φ − φ_min)^10 Pa (A = 10²⁴), μ_f = p_f sin φ_f/(2√I2D).
     Schaeffer {
@@ -71,7 +71,7 @@ impl FrictionalModel {
     /// Frictional stress at φ, shear rate γ̇ = √(2S:S), temperature Θ and diameter d.
     pub fn stress(&self, phi: f64, shear_rate: f64, theta: f64, d: f64) -> FrictionalStress {
         match *self {
-            FrictionalModel::None => FrictionalStress::default(),
+            FrictionalModel::None {} => FrictionalStress::default(),
             FrictionalModel::Schaeffer {
                 friction_angle_deg,
                 phi_min,

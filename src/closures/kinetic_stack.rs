@@ -130,7 +130,7 @@ impl Closure for KineticStack {
             }
         };
         match self.stress_ratio {
-            StressRatioModel::None => {}
+            StressRatioModel::None {} => {}
             StressRatioModel::Seed { eta_s, alpha2, i0 } => {
                 // Seed 000: δ = η(I)/η_KT,SS scales τ and Γ alike (δ1 = δ2).
                 let eta_kt = self.base_simple_shear(phi).1;
@@ -231,8 +231,8 @@ mod tests {
             restitution: RestitutionModel::JenkinsZhang {
                 scope: Scope::Dissipation,
             },
-            stress_ratio: StressRatioModel::None,
-            dissipation_length: DissipationLength::None,
+            stress_ratio: StressRatioModel::None {},
+            dissipation_length: DissipationLength::None {},
             frictional,
         }
     }
@@ -242,7 +242,7 @@ mod tests {
         // ∂p/∂φ at fixed Θ feeds the pressure correction: check it against a central
         // difference (h = 1e-7; truncation and round-off both far below 1e-6 relative).
         let stacks = [
-            stack(RadialModel::CarnahanStarling, FrictionalModel::None),
+            stack(RadialModel::CarnahanStarling {}, FrictionalModel::None {}),
             stack(
                 RadialModel::ChialvoSundaresan {
                     alpha: 0.58,
@@ -280,7 +280,7 @@ mod tests {
     fn seed_delta_keeps_the_steady_temperature() {
         // δ1 = δ2 (seed 000): τ and Γ scale alike, so the energy balance γ̇τ = Γ has the
         // same root with and without the correction, while τ/p becomes η(I).
-        let mut k = stack(RadialModel::CarnahanStarling, FrictionalModel::None);
+        let mut k = stack(RadialModel::CarnahanStarling {}, FrictionalModel::None {});
         let base = crate::closures::simple_shear::at_phi(&k, 0.4, 1.0).unwrap();
         k.stress_ratio = StressRatioModel::Seed {
             eta_s: 0.3,

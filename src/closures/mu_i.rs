@@ -32,7 +32,7 @@ pub enum Dilatancy {
 #[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Regularisation {
     /// The plain law, with the viscosity capped through a shear-rate floor.
-    None,
+    None {},
     /// Barker & Gray 2017 (eqs. 6.3–6.4): μ = √(α/ln(A/I)) below I_N.
     BarkerGray {
         /// α (1.9 in Barker & Gray 2017 for glass beads).
@@ -122,7 +122,7 @@ impl MuI {
         regularisation: Regularisation,
     ) -> Self {
         let regularised = match regularisation {
-            Regularisation::None => None,
+            Regularisation::None {} => None,
             Regularisation::BarkerGray { alpha } => {
                 let i_n = barker_gray_threshold(&params);
                 // Eq. 6.4: continuity of μ at I_N ⇒ A = I_N exp(α/μ(I_N)²).
@@ -292,7 +292,7 @@ mod tests {
                 phi_max: 0.6,
                 phi_min: 0.5,
             },
-            Regularisation::None,
+            Regularisation::None {},
         );
         let (p, gd) = (100.0, 20.0);
         let r = m.response(&LocalState {

@@ -27,7 +27,7 @@ pub const MA_AHMADI_PHI_MAX: f64 = 0.64356;
 #[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum RadialModel {
     /// g0 = (1 − φ/2)/(1 − φ)³.
-    CarnahanStarling,
+    CarnahanStarling {},
     /// Torquato (PRE 51, 3170, 1995) form of seed 000: Carnahan–Starling up to
     /// the freezing point φ_f, then g0_CS(φ_f)(φ_c − φ_f)/(φ_c − φ).
     ///
@@ -85,7 +85,7 @@ impl RadialModel {
     /// Solids fraction at which g0 diverges.
     pub fn phi_limit(&self) -> f64 {
         match *self {
-            RadialModel::CarnahanStarling => 1.0,
+            RadialModel::CarnahanStarling {} => 1.0,
             RadialModel::Torquato { phi_c, .. } | RadialModel::ChialvoSundaresan { phi_c, .. } => {
                 phi_c
             }
@@ -96,7 +96,7 @@ impl RadialModel {
     /// g0(φ) and dg0/dφ together (they share the expensive powers).
     pub fn eval(&self, phi: f64) -> (f64, f64) {
         match *self {
-            RadialModel::CarnahanStarling => (carnahan_starling(phi), carnahan_starling_prime(phi)),
+            RadialModel::CarnahanStarling {} => (carnahan_starling(phi), carnahan_starling_prime(phi)),
             RadialModel::Torquato { phi_f, phi_c } => {
                 if phi <= phi_f {
                     (carnahan_starling(phi), carnahan_starling_prime(phi))
@@ -147,7 +147,7 @@ impl RadialModel {
     /// Open intervals; used by the closure-file validator.
     pub fn ranges(&self) -> Vec<(&'static str, f64, f64, f64)> {
         match *self {
-            RadialModel::CarnahanStarling => vec![],
+            RadialModel::CarnahanStarling {} => vec![],
             RadialModel::Torquato { phi_f, phi_c } => {
                 vec![("phi_c", phi_c, 0.0, 1.0), ("phi_f", phi_f, 0.0, phi_c)]
             }
@@ -174,7 +174,7 @@ mod tests {
 
     fn models() -> Vec<RadialModel> {
         vec![
-            RadialModel::CarnahanStarling,
+            RadialModel::CarnahanStarling {},
             RadialModel::Torquato {
                 phi_f: 0.49,
                 phi_c: 0.64,

@@ -20,7 +20,7 @@ pub enum Scope {
 #[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum RestitutionModel {
     /// e_eff = e.
-    Constant,
+    Constant {},
     /// e_eff = e − a μ exp(−b μ), the seed-000 fit f(μ) = 1.5 μ e^(−3μ)
     /// (a = 1.5, b = 3 by default; Chialvo & Sundaresan, Phys. Fluids 25, 070603, 2013).
     Friction {
@@ -55,7 +55,7 @@ impl RestitutionModel {
     /// The effective restitution for normal restitution `e` and friction `mu`.
     pub fn effective(&self, e: f64, mu: f64) -> f64 {
         match *self {
-            RestitutionModel::Constant => e,
+            RestitutionModel::Constant {} => e,
             RestitutionModel::Friction { a, b, .. } => {
                 (e - a * mu * (-b * mu).exp()).max(E_EFF_MIN)
             }
@@ -66,7 +66,7 @@ impl RestitutionModel {
     /// Where the effective value is used.
     pub fn scope(&self) -> Scope {
         match *self {
-            RestitutionModel::Constant => Scope::Everywhere,
+            RestitutionModel::Constant {} => Scope::Everywhere,
             RestitutionModel::Friction { scope, .. } | RestitutionModel::JenkinsZhang { scope } => {
                 scope
             }

@@ -205,15 +205,15 @@ mod tests {
                 d: 1.0,
                 rho_s: 1.0,
             },
-            radial: RadialModel::CarnahanStarling,
+            radial: RadialModel::CarnahanStarling {},
             gd: GdOptions {
                 c_star,
                 ..Default::default()
             },
-            restitution: RestitutionModel::Constant,
-            stress_ratio: StressRatioModel::None,
-            dissipation_length: DissipationLength::None,
-            frictional: FrictionalModel::None,
+            restitution: RestitutionModel::Constant {},
+            stress_ratio: StressRatioModel::None {},
+            dissipation_length: DissipationLength::None {},
+            frictional: FrictionalModel::None {},
         }
     }
 

@@ -66,16 +66,16 @@ impl KineticSpec {
 }
 
 fn constant_restitution() -> RestitutionModel {
-    RestitutionModel::Constant
+    RestitutionModel::Constant {}
 }
 fn no_stress_ratio() -> StressRatioModel {
-    StressRatioModel::None
+    StressRatioModel::None {}
 }
 fn no_dissipation_length() -> DissipationLength {
-    DissipationLength::None
+    DissipationLength::None {}
 }
 fn no_friction() -> FrictionalModel {
-    FrictionalModel::None
+    FrictionalModel::None {}
 }
 
 /// Particle size and density for a rheology (e and μ do not enter μ(I)).
@@ -101,7 +101,7 @@ pub struct MuISpec {
 }
 
 fn no_regularisation() -> Regularisation {
-    Regularisation::None
+    Regularisation::None {}
 }
 
 /// A parsed, validated closure file.
@@ -195,7 +195,7 @@ impl ClosureFile {
                     nonneg("restitution.b", b)?;
                 }
                 match k.stress_ratio {
-                    StressRatioModel::None => {}
+                    StressRatioModel::None {} => {}
                     StressRatioModel::Seed { eta_s, alpha2, i0 } => {
                         nonneg("stress_ratio.eta_s", eta_s)?;
                         nonneg("stress_ratio.alpha2", alpha2)?;
@@ -212,7 +212,7 @@ impl ClosureFile {
                         positive("stress_ratio.i0", i0)?;
                         nonneg("stress_ratio.alpha", alpha)?;
                         nonneg("stress_ratio.alpha1", alpha1)?;
-                        if matches!(k.radial, RadialModel::CarnahanStarling) {
+                        if matches!(k.radial, RadialModel::CarnahanStarling {}) {
                             return Err(InputError::Range {
                                 path: p.to_owned(),
                                 key: "radial.model".into(),
@@ -236,7 +236,7 @@ impl ClosureFile {
                     check_range(p, key, friction_angle_deg, 0.0, true, 90.0, true)?;
                 }
                 match k.frictional {
-                    FrictionalModel::None => {}
+                    FrictionalModel::None {} => {}
                     FrictionalModel::Schaeffer { phi_min, a, .. } => {
                         check_range(p, "frictional.phi_min", phi_min, 0.0, true, 1.0, true)?;
                         nonneg("frictional.a", a)?;

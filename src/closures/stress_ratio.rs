@@ -27,7 +27,7 @@ pub mod cs2013 {
 #[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum StressRatioModel {
     /// No correction.
-    None,
+    None {},
     /// Seed 000: η(I) = η_s + α2/((I0/I)^1.5 + 1), δ = η(I)/η_KT,SS.
     Seed {
         /// Yield stress ratio η_s(μ).
