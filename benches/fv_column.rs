@@ -96,6 +96,7 @@ fn main() {
         y_label: "median solve time [s]".into(),
         series,
         log_y: true,
+        ..Default::default()
     };
     write_figure(
         &root.join("validation/fv/bench.svg"),

@@ -20,17 +20,178 @@ pub enum InputError {
         reason: std::io::Error,
     },
     /// TOML syntax, unknown key, unknown model or missing parameter (serde's
-    /// message names the key and, for enums, the allowed values).
-    #[error("{}: {message}", path.display())]
+    /// message names the key and, for enums, the allowed values). Quoted parts
+    /// longer than [`ECHO_MAX`] characters are cut.
+    #[error("{}: {}", path.display(), cut_quoted(message))]
     Parse { path: PathBuf, message: String },
-    /// A value outside its allowed range.
-    #[error("{}: key `{key}` = {value}: {allowed}", path.display())]
+    /// A value outside its allowed range (the value is cut to [`ECHO_MAX`] characters).
+    #[error("{}: key `{}` = {}: {allowed}", path.display(), cut(key), cut(value))]
     Range {
         path: PathBuf,
         key: String,
         value: String,
         allowed: String,
     },
+}
+
+/// Longest piece of user input echoed in an error: a megabyte-long string in a
+/// file or on the command line is named by its start, not printed in full.
+pub const ECHO_MAX: usize = 80;
+
+/// `s` cut to [`ECHO_MAX`] characters, with "…" where it was cut.
+pub fn cut(s: &str) -> std::borrow::Cow<'_, str> {
+    match s.char_indices().nth(ECHO_MAX) {
+        None => s.into(),
+        Some((end, _)) => format!("{}…", &s[..end]).into(),
+    }
+}
+
+/// `message` with every `quoted` part cut by [`cut`] (serde echoes keys, variants
+/// and string values between backticks), and the whole cut to a few lines' worth.
+fn cut_quoted(message: &str) -> String {
+    let joined = message
+        .split('`')
+        .enumerate()
+        .map(|(i, part)| if i % 2 == 1 { cut(part) } else { part.into() })
+        .collect::<Vec<_>>()
+        .join("`");
+    match joined.char_indices().nth(4 * ECHO_MAX) {
+        None => joined,
+        Some((end, _)) => format!("{}…", &joined[..end]),
+    }
+}
+
+/// A number as an error message shows it: the shortest text that reads back
+/// as the same f64, in scientific form when very large or small (1e308, not
+/// 309 digits).
+pub fn compact(v: f64) -> String {
+    let a = v.abs();
+    if v.is_finite() && a != 0.0 && !(1e-4..1e6).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// An allowed interval of a real parameter; finite values only.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interval {
+    pub lo: f64,
+    pub lo_open: bool,
+    pub hi: f64,
+    pub hi_open: bool,
+}
+
+impl Interval {
+    /// (lo, hi).
+    pub const fn open(lo: f64, hi: f64) -> Self {
+        Self {
+            lo,
+            lo_open: true,
+            hi,
+            hi_open: true,
+        }
+    }
+    /// [lo, hi].
+    pub const fn closed(lo: f64, hi: f64) -> Self {
+        Self {
+            lo,
+            lo_open: false,
+            hi,
+            hi_open: false,
+        }
+    }
+    /// (lo, hi].
+    pub const fn open_closed(lo: f64, hi: f64) -> Self {
+        Self {
+            lo,
+            lo_open: true,
+            hi,
+            hi_open: false,
+        }
+    }
+    /// [lo, hi).
+    pub const fn closed_open(lo: f64, hi: f64) -> Self {
+        Self {
+            lo,
+            lo_open: false,
+            hi,
+            hi_open: true,
+        }
+    }
+    /// Whether `v` is finite and inside.
+    pub fn contains(&self, v: f64) -> bool {
+        let above = if self.lo_open {
+            v > self.lo
+        } else {
+            v >= self.lo
+        };
+        let below = if self.hi_open {
+            v < self.hi
+        } else {
+            v <= self.hi
+        };
+        above && below && v.is_finite()
+    }
+}
+
+impl std::fmt::Display for Interval {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let lb = if self.lo_open { '(' } else { '[' };
+        let rb = if self.hi_open { ')' } else { ']' };
+        write!(f, "{lb}{}, {}{rb}", compact(self.lo), compact(self.hi))
+    }
+}
+
+/// Checks the parameters of one table of one input file: every error names the
+/// file and the dotted key (`radial.phi_c`). Each model family checks its own
+/// parameters with one of these (validation lives next to the family).
+#[derive(Clone, Copy, Debug)]
+pub struct Checker<'a> {
+    path: &'a Path,
+    table: &'a str,
+}
+
+impl<'a> Checker<'a> {
+    /// Keys of `table` (empty: top-level keys) in the file `path`.
+    pub fn new(path: &'a Path, table: &'a str) -> Self {
+        Self { path, table }
+    }
+
+    /// The same file, another table.
+    pub fn table(&self, table: &'a str) -> Self {
+        Self {
+            path: self.path,
+            table,
+        }
+    }
+
+    /// The dotted key of `key` in this table.
+    pub fn key(&self, key: &str) -> String {
+        if self.table.is_empty() {
+            key.to_owned()
+        } else {
+            format!("{}.{key}", self.table)
+        }
+    }
+
+    /// `value` must lie in `allowed`.
+    pub fn within(&self, key: &str, value: f64, allowed: Interval) -> Result<(), InputError> {
+        if allowed.contains(value) {
+            return Ok(());
+        }
+        Err(self.error(key, &compact(value), format!("allowed range is {allowed}")))
+    }
+
+    /// An error on `key` of this table, with the value shown and what is allowed.
+    pub fn error(&self, key: &str, value: &str, allowed: impl Into<String>) -> InputError {
+        InputError::Range {
+            path: self.path.to_owned(),
+            key: self.key(key),
+            value: value.to_owned(),
+            allowed: allowed.into(),
+        }
+    }
 }
 
 /// Fold toml's multi-line report into one line, dropping the source excerpt
@@ -167,19 +328,13 @@ pub fn check_range(
     hi: f64,
     hi_open: bool,
 ) -> Result<(), InputError> {
-    let above = if lo_open { value > lo } else { value >= lo };
-    let below = if hi_open { value < hi } else { value <= hi };
-    if above && below && value.is_finite() {
-        return Ok(());
-    }
-    let lb = if lo_open { '(' } else { '[' };
-    let rb = if hi_open { ')' } else { ']' };
-    Err(InputError::Range {
-        path: path.to_owned(),
-        key: key.to_owned(),
-        value: value.to_string(),
-        allowed: format!("allowed range is {lb}{lo}, {hi}{rb}"),
-    })
+    let allowed = Interval {
+        lo,
+        lo_open,
+        hi,
+        hi_open,
+    };
+    Checker::new(path, "").within(key, value, allowed)
 }
 
 #[cfg(test)]

@@ -138,6 +138,7 @@ fn plot(a: PlotArgs) -> anyhow::Result<()> {
             y_label: axis_label(q),
             series: vec![],
             log_y: false,
+            ..Default::default()
         })
         .collect();
     for (i, path) in a.runs.iter().enumerate() {

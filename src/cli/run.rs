@@ -166,6 +166,7 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
             })
             .collect(),
         log_y: false,
+        ..Default::default()
     };
     let panels = [
         panel("velocity", "u [m/s]", |t| &t.u),

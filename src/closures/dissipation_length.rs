@@ -5,6 +5,7 @@
 //! particle diameter d in Γ is replaced by a length L ≥ d,
 //! L/d = max(1, ½ c G^(1/3) γ̇ d/√Θ).
 
+use crate::input::{Checker, InputError, Interval};
 use serde::{Deserialize, Serialize};
 
 /// The dissipation-length model, `[dissipation_length] model = "jenkins-berzi"`.
@@ -20,7 +21,20 @@ pub enum DissipationLength {
     },
 }
 
+/// Largest order-one constant c accepted (SedFoam uses ≈ 0.5).
+const C_MAX: f64 = 100.0;
+
 impl DissipationLength {
+    /// Range-check the model's parameters (`c` names the `[dissipation_length]` table).
+    pub fn check(&self, c: &Checker) -> Result<(), InputError> {
+        match *self {
+            DissipationLength::None {} => Ok(()),
+            DissipationLength::JenkinsBerzi { c: constant } => {
+                c.within("c", constant, Interval::open_closed(0.0, C_MAX))
+            }
+        }
+    }
+
     /// L/d at G = φ g0, shear rate γ̇, temperature Θ and diameter d.
     pub fn ratio(&self, g: f64, shear_rate: f64, theta: f64, d: f64) -> f64 {
         match *self {

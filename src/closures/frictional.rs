@@ -1,6 +1,7 @@
 //! Frictional (enduring-contact) stress added to the kinetic stress in dense
 //! regions, for comparison runs (closures.md §4; MFIX `calc_mu_s.f`).
 
+use crate::input::{Checker, InputError, Interval};
 use serde::{Deserialize, Serialize};
 
 /// Frictional-stress model, `[frictional] model = "..."`.
@@ -67,7 +68,56 @@ pub struct FrictionalStress {
     pub viscosity: f64,
 }
 
+/// Largest Schaeffer prefactor A accepted [Pa]: MFIX's is 10²⁴; beyond 10³⁰ the
+/// stress overflows f64 long before φ − φ_min reaches its physical range.
+const SCHAEFFER_A_MAX: f64 = 1e30;
+/// Largest Srivastava–Sundaresan prefactor Fr accepted [Pa] (published 0.05).
+const SS_FR_MAX: f64 = 1e10;
+/// Largest exponent r or s accepted (published 2 and 5).
+const SS_EXPONENT_MAX: f64 = 20.0;
+
 impl FrictionalModel {
+    /// Solids fraction at which the frictional pressure diverges, if it does.
+    pub fn divergence(&self) -> Option<f64> {
+        match *self {
+            FrictionalModel::SrivastavaSundaresan { phi_max, .. } => Some(phi_max),
+            _ => None,
+        }
+    }
+
+    /// Range-check the model's parameters (`c` names the `[frictional]` table).
+    pub fn check(&self, c: &Checker) -> Result<(), InputError> {
+        let angle = Interval::open(0.0, 90.0);
+        let fraction = Interval::open(0.0, 1.0);
+        match *self {
+            FrictionalModel::None {} => Ok(()),
+            FrictionalModel::Schaeffer {
+                friction_angle_deg,
+                phi_min,
+                a,
+            } => {
+                c.within("friction_angle_deg", friction_angle_deg, angle)?;
+                c.within("phi_min", phi_min, fraction)?;
+                c.within("a", a, Interval::closed(0.0, SCHAEFFER_A_MAX))
+            }
+            FrictionalModel::SrivastavaSundaresan {
+                friction_angle_deg,
+                fr,
+                r,
+                s,
+                phi_min,
+                phi_max,
+            } => {
+                c.within("friction_angle_deg", friction_angle_deg, angle)?;
+                c.within("phi_max", phi_max, fraction)?;
+                c.within("phi_min", phi_min, Interval::open(0.0, phi_max))?;
+                c.within("fr", fr, Interval::closed(0.0, SS_FR_MAX))?;
+                c.within("r", r, Interval::closed(0.0, SS_EXPONENT_MAX))?;
+                c.within("s", s, Interval::closed(0.0, SS_EXPONENT_MAX))
+            }
+        }
+    }
+
     /// Frictional stress at φ, shear rate γ̇ = √(2S:S), temperature Θ and diameter d.
     pub fn stress(&self, phi: f64, shear_rate: f64, theta: f64, d: f64) -> FrictionalStress {
         match *self {

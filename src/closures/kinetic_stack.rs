@@ -77,6 +77,20 @@ impl KineticStack {
     fn phi_c(&self) -> f64 {
         self.radial.phi_limit()
     }
+
+    /// The packing limit φ_max (see [`Closure::phi_limit`]): the material's, else the
+    /// point where g0 diverges, else random close packing; never above a divergence
+    /// of the frictional pressure.
+    pub fn phi_max(&self) -> f64 {
+        let packing = self
+            .material
+            .phi_max
+            .or(self.radial.divergence())
+            .unwrap_or(super::RANDOM_CLOSE_PACKING);
+        self.frictional
+            .divergence()
+            .map_or(packing, |f| packing.min(f))
+    }
 }
 
 impl Closure for KineticStack {
@@ -96,7 +110,7 @@ impl Closure for KineticStack {
     }
 
     fn phi_limit(&self) -> f64 {
-        self.phi_c()
+        self.phi_max()
     }
 
     fn response(&self, s: &LocalState) -> Response {
@@ -145,18 +159,15 @@ impl Closure for KineticStack {
                 psi_exponent,
                 ..
             } => {
-                // CS 2013: τ/p from the blend; K = (144/(5√π)) φ² ζ* (= (12/√π) φ G (1 − e²)
-                // at c* = 0), K′ the same with e_eff, H = φ p*, J_CS = (5√π/96) η*.
-                let k_of = |z: f64| 144.0 / (5.0 * PI.sqrt()) * phi * phi * z;
-                let (kk, kk_eff) = (k_of(k.zeta_star), k_of(diss.zeta_star));
+                // CS 2013: τ/p from the blend; β = φ ψ J_CS √(K/(K′H)) with K ∝ ζ*,
+                // K′ the same with e_eff, H = φ p*, J_CS = (5√π/96) η*. ψ √(K/K′) is
+                // taken in its closed form, which holds at e = 1 too; q is the ratio of
+                // GD99's cumulant factors (1 + 3c*/32) in ζ* (closures.md §2).
                 let h = phi * k.p_star;
                 let j_cs = 5.0 * PI.sqrt() / 96.0 * k.eta_star;
-                let psi = stress_ratio::cs_psi(e, mu, psi_exponent);
-                let beta = if kk_eff > 0.0 {
-                    phi * psi * j_cs * (kk / (kk_eff * h)).sqrt()
-                } else {
-                    0.0
-                };
+                let q = (1.0 + 3.0 * k.c_star / 32.0) / (1.0 + 3.0 * diss.c_star / 32.0);
+                let factor = stress_ratio::cs_psi_factor(e, c.e_dissipation, mu, psi_exponent, q);
+                let beta = phi * factor * j_cs / h.sqrt();
                 let i_hat = inertial(pressure) / phi;
                 if i_hat.is_finite() && s.shear_rate > 0.0 {
                     let ratio = stress_ratio::cs_stress_ratio(i_hat, beta, eta_s, alpha, i0);
@@ -225,6 +236,7 @@ mod tests {
                 mu: 0.3,
                 d: 1e-3,
                 rho_s: 2500.0,
+                phi_max: None,
             },
             radial,
             gd: GdOptions::default(),

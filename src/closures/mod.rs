@@ -27,7 +27,30 @@ pub mod stress_ratio;
 
 pub use spec::{load_closure, ClosureFile};
 
+use crate::input::{Checker, InputError, Interval};
 use serde::{Deserialize, Serialize};
+
+/// Random close packing of monodisperse spheres, the packing limit φ_max of a
+/// kinetic stack whose file names none and whose g0 does not diverge below 1
+/// (Scott & Kilgour, J. Phys. D 2, 863, 1969: 0.637; 0.64 as in MFIX's ε*).
+pub const RANDOM_CLOSE_PACKING: f64 = 0.64;
+
+/// Particle diameters accepted [m]: nanometre powders to boulders. The bounds keep
+/// (γ̇d)², and the temperature bracket built on it, inside f64 for every shear
+/// rate the CLI accepts.
+pub const DIAMETER_RANGE: Interval = Interval::closed(1e-9, 1e3);
+/// Particle densities accepted [kg/m³]: aerogels to the densest metals, and 1 for
+/// results in units of ρ_s.
+pub const DENSITY_RANGE: Interval = Interval::closed(1e-3, 1e5);
+/// Interparticle friction coefficients accepted: real grains have μ ≲ 1.5; 10
+/// keeps every restitution model's friction loss finite.
+pub const FRICTION_RANGE: Interval = Interval::closed(0.0, 10.0);
+
+/// Check a particle size and density (`c` names the `[material]` table).
+pub fn check_size_density(c: &Checker, d: f64, rho_s: f64) -> Result<(), InputError> {
+    c.within("d", d, DIAMETER_RANGE)?;
+    c.within("rho_s", rho_s, DENSITY_RANGE)
+}
 
 /// Particle material: the constants a closure needs besides the local state.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -44,6 +67,24 @@ pub struct Material {
     /// Particle (material) density ρ_s [kg/m³].
     #[serde(default = "unit")]
     pub rho_s: f64,
+    /// Packing limit φ_max (random close packing of these particles). Omitted: the
+    /// φ where the stack's g0 diverges, or [`RANDOM_CLOSE_PACKING`] for a g0 that
+    /// does not diverge below 1 (Carnahan–Starling).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phi_max: Option<f64>,
+}
+
+impl Material {
+    /// Range-check the material (`c` names the `[material]` table).
+    pub fn check(&self, c: &Checker) -> Result<(), InputError> {
+        c.within("e", self.e, Interval::open_closed(0.0, 1.0))?;
+        c.within("mu", self.mu, FRICTION_RANGE)?;
+        check_size_density(c, self.d, self.rho_s)?;
+        if let Some(phi_max) = self.phi_max {
+            c.within("phi_max", phi_max, Interval::open(0.0, 1.0))?;
+        }
+        Ok(())
+    }
 }
 
 fn unit() -> f64 {
@@ -115,8 +156,10 @@ pub trait Closure: Send + Sync {
     fn material(&self) -> &Material;
     /// Which equations a solver must carry.
     fn kind(&self) -> ClosureKind;
-    /// Solids fraction at which the closure's pressure diverges (φ_c, φ_max);
-    /// admissible states have φ ∈ [0, phi_limit).
+    /// The packing limit φ_max: admissible states have φ ∈ (0, φ_max). For a kinetic
+    /// stack the smallest of the material's packing limit and the points where its
+    /// g0 or frictional pressure diverge; for μ(I) the top of its dilatancy law.
+    /// Solvers keep φ below it, and Johnson–Jackson walls use it as their φ_max.
     fn phi_limit(&self) -> f64;
     /// Constitutive response at one point.
     fn response(&self, state: &LocalState) -> Response;
@@ -128,6 +171,11 @@ pub trait Closure: Send + Sync {
     /// Dilatancy law φ(I) of a [`ClosureKind::Rheology`] closure; `None` when the
     /// closure is incompressible or not a rheology.
     fn dilatancy_phi(&self, _inertial_number: f64) -> Option<f64> {
+        None
+    }
+    /// The fixed solids fraction of an incompressible [`ClosureKind::Rheology`]
+    /// (the φ at which it was measured); `None` for every other closure.
+    fn incompressible_phi(&self) -> Option<f64> {
         None
     }
 }

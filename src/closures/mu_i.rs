@@ -12,6 +12,7 @@
 //! are unaffected by the choice.
 
 use super::{Closure, ClosureKind, LocalState, Material, Response};
+use crate::input::{Checker, InputError, Interval};
 use serde::{Deserialize, Serialize};
 
 /// Dilatancy law φ(I).
@@ -25,6 +26,36 @@ pub enum Dilatancy {
     Linear { phi_max: f64, phi_min: f64 },
     /// φ(I) = φ_c/(1 + b I) (Forterre & Pouliquen 2008 form).
     Rational { phi_c: f64, b: f64 },
+}
+
+impl Dilatancy {
+    /// Range-check the parameters (`c` names the `[dilatancy]` table).
+    pub fn check(&self, c: &Checker) -> Result<(), InputError> {
+        let fraction = Interval::open(0.0, 1.0);
+        match *self {
+            Dilatancy::Incompressible { phi } => c.within("phi", phi, fraction),
+            Dilatancy::Linear { phi_max, phi_min } => {
+                c.within("phi_max", phi_max, fraction)?;
+                c.within("phi_min", phi_min, Interval::open(0.0, phi_max))
+            }
+            Dilatancy::Rational { phi_c, b } => {
+                c.within("phi_c", phi_c, fraction)?;
+                c.within("b", b, Interval::open_closed(0.0, COEFFICIENT_MAX))
+            }
+        }
+    }
+}
+
+impl Regularisation {
+    /// Range-check the parameters (`c` names the `[regularisation]` table).
+    pub fn check(&self, c: &Checker) -> Result<(), InputError> {
+        match *self {
+            Regularisation::None {} => Ok(()),
+            Regularisation::BarkerGray { alpha } => {
+                c.within("alpha", alpha, Interval::open_closed(0.0, COEFFICIENT_MAX))
+            }
+        }
+    }
 }
 
 /// Regularisation of the low-I branch.
@@ -60,7 +91,34 @@ fn default_min_shear_rate() -> f64 {
     1e-6
 }
 
+/// Largest friction coefficient μ_s or μ_2 accepted: measured values of granular
+/// materials are 0.2–1; 10 (84°) is far beyond any of them.
+const FRICTION_MAX: f64 = 10.0;
+/// Largest inertial-number scale I0 accepted (fits give 0.2–0.3).
+const I0_MAX: f64 = 10.0;
+/// Largest shear-rate floor accepted [1/s]: a floor above the flow's own rates
+/// would replace the rheology.
+const MIN_SHEAR_RATE_MAX: f64 = 1e3;
+/// Largest dilatancy coefficient b and Barker–Gray α accepted.
+const COEFFICIENT_MAX: f64 = 1e3;
+
 impl MuIParams {
+    /// Range-check the parameters (`c` names the `[mu_i]` table).
+    pub fn check(&self, c: &Checker) -> Result<(), InputError> {
+        c.within("mu_s", self.mu_s, Interval::closed(0.0, FRICTION_MAX))?;
+        c.within(
+            "mu_2",
+            self.mu_2,
+            Interval::open_closed(self.mu_s, FRICTION_MAX),
+        )?;
+        c.within("i0", self.i0, Interval::open_closed(0.0, I0_MAX))?;
+        c.within(
+            "min_shear_rate",
+            self.min_shear_rate,
+            Interval::open_closed(0.0, MIN_SHEAR_RATE_MAX),
+        )
+    }
+
     /// μ(I) = μ_s + (μ_2 − μ_s) I/(I0 + I).
     pub fn mu(&self, i: f64) -> f64 {
         self.mu_s + (self.mu_2 - self.mu_s) * i / (self.i0 + i)
@@ -214,6 +272,12 @@ impl Closure for MuI {
             "regularisation": self.regularisation,
         })
     }
+    fn incompressible_phi(&self) -> Option<f64> {
+        match self.dilatancy {
+            Dilatancy::Incompressible { phi } => Some(phi),
+            _ => None,
+        }
+    }
     fn dilatancy_phi(&self, i: f64) -> Option<f64> {
         match self.dilatancy {
             Dilatancy::Incompressible { .. } => None,
@@ -264,6 +328,7 @@ mod tests {
                 mu: 0.0,
                 d: 1.0,
                 rho_s: 1.0,
+                phi_max: None,
             },
             p,
             Dilatancy::Incompressible { phi: 0.6 },
@@ -286,6 +351,7 @@ mod tests {
                 mu: 0.0,
                 d: 1e-3,
                 rho_s: 2500.0,
+                phi_max: None,
             },
             beads(),
             Dilatancy::Linear {

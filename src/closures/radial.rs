@@ -3,6 +3,7 @@
 //! Each model gives g0 and its derivative dg0/dφ; the derivative enters ∂p/∂φ
 //! (pressure correction) and the GD99 heat-flux coefficient μ*.
 
+use crate::input::{Checker, InputError, Interval};
 use serde::{Deserialize, Serialize};
 
 /// Carnahan–Starling g0 (Carnahan & Starling, J. Chem. Phys. 51, 635, 1969).
@@ -96,7 +97,9 @@ impl RadialModel {
     /// g0(φ) and dg0/dφ together (they share the expensive powers).
     pub fn eval(&self, phi: f64) -> (f64, f64) {
         match *self {
-            RadialModel::CarnahanStarling {} => (carnahan_starling(phi), carnahan_starling_prime(phi)),
+            RadialModel::CarnahanStarling {} => {
+                (carnahan_starling(phi), carnahan_starling_prime(phi))
+            }
             RadialModel::Torquato { phi_f, phi_c } => {
                 if phi <= phi_f {
                     (carnahan_starling(phi), carnahan_starling_prime(phi))
@@ -143,29 +146,50 @@ impl RadialModel {
         self.eval(phi).0
     }
 
-    /// The model's parameters that must satisfy a range, as (key, value, lo, hi).
-    /// Open intervals; used by the closure-file validator.
-    pub fn ranges(&self) -> Vec<(&'static str, f64, f64, f64)> {
+    /// Solids fraction where g0 diverges, for the models that have one (Carnahan–Starling
+    /// diverges only at φ = 1, far above any packing; the linearised
+    /// Chialvo–Sundaresan g0 is finite everywhere but stands for one at φ_c).
+    pub fn divergence(&self) -> Option<f64> {
+        match self {
+            RadialModel::CarnahanStarling {} => None,
+            _ => Some(self.phi_limit()),
+        }
+    }
+
+    /// Range-check the model's parameters (`c` names the `[radial]` table).
+    pub fn check(&self, c: &Checker) -> Result<(), InputError> {
+        let fraction = Interval::open(0.0, 1.0);
         match *self {
-            RadialModel::CarnahanStarling {} => vec![],
+            RadialModel::CarnahanStarling {} => Ok(()),
             RadialModel::Torquato { phi_f, phi_c } => {
-                vec![("phi_c", phi_c, 0.0, 1.0), ("phi_f", phi_f, 0.0, phi_c)]
+                c.within("phi_c", phi_c, fraction)?;
+                c.within("phi_f", phi_f, Interval::open(0.0, phi_c))
             }
             RadialModel::ChialvoSundaresan {
                 alpha,
                 phi_c,
                 n,
                 linearise_width,
-            } => vec![
-                ("phi_c", phi_c, 0.0, 1.0),
-                ("alpha", alpha, 0.0, f64::INFINITY),
-                ("n", n, 0.0, 10.0),
-                ("linearise_width", linearise_width, 0.0, phi_c),
-            ],
-            RadialModel::MaAhmadi { phi_max } => vec![("phi_max", phi_max, 0.0, 1.0)],
+            } => {
+                c.within("phi_c", phi_c, fraction)?;
+                c.within("alpha", alpha, Interval::closed(0.0, CS_ALPHA_MAX))?;
+                c.within("n", n, Interval::open(0.0, CS_N_MAX))?;
+                c.within(
+                    "linearise_width",
+                    linearise_width,
+                    Interval::open(0.0, phi_c),
+                )
+            }
+            RadialModel::MaAhmadi { phi_max } => c.within("phi_max", phi_max, fraction),
         }
     }
 }
+
+/// Largest Chialvo–Sundaresan amplitude α accepted: the published fits are O(1)
+/// (0.58 at μ = 0); 100 leaves room for calibration and keeps g0 finite.
+const CS_ALPHA_MAX: f64 = 100.0;
+/// Largest Chialvo–Sundaresan exponent n accepted (published 3/2, the seed prints 2).
+const CS_N_MAX: f64 = 10.0;
 
 #[cfg(test)]
 mod tests {

@@ -1,6 +1,7 @@
 //! Effective restitution: how friction's extra dissipation enters a theory of
 //! smooth spheres (closures.md §4, seed 000).
 
+use crate::input::{Checker, InputError, Interval};
 use serde::{Deserialize, Serialize};
 
 /// Where the effective restitution replaces e.
@@ -47,6 +48,12 @@ fn default_b() -> f64 {
     3.0
 }
 
+/// Largest amplitude a of the fit f(μ) = a μ e^(−bμ): the seed's is 1.5, and at
+/// a = 10 the loss already exceeds e for any μ near 1/b (e_eff is then floored).
+const FIT_A_MAX: f64 = 10.0;
+/// Largest decay rate b of the fit (the seed's is 3).
+const FIT_B_MAX: f64 = 100.0;
+
 /// Smallest effective restitution allowed: e_eff ≤ 0 has no meaning, and the
 /// seed fit reaches it only for e < f(μ), far outside its calibration range.
 pub const E_EFF_MIN: f64 = 1e-3;
@@ -61,6 +68,15 @@ impl RestitutionModel {
             }
             RestitutionModel::JenkinsZhang { .. } => (e - jenkins_zhang_loss(e, mu)).max(E_EFF_MIN),
         }
+    }
+
+    /// Range-check the model's parameters (`c` names the `[restitution]` table).
+    pub fn check(&self, c: &Checker) -> Result<(), InputError> {
+        if let RestitutionModel::Friction { a, b, .. } = *self {
+            c.within("a", a, Interval::closed(0.0, FIT_A_MAX))?;
+            c.within("b", b, Interval::closed(0.0, FIT_B_MAX))?;
+        }
+        Ok(())
     }
 
     /// Where the effective value is used.

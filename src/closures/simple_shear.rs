@@ -7,6 +7,7 @@
 //! closures from their Θ(φ, γ̇), and μ(I) through its dilatancy law.
 
 use super::{Closure, ClosureKind, LocalState};
+use crate::input::{compact, cut};
 use serde::Serialize;
 
 /// The steady homogeneous state. Starred quantities are scaled by ρ_s, d and γ̇:
@@ -33,10 +34,31 @@ pub struct ShearState {
 /// Why no steady state exists.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ShearError {
-    #[error("phi = {phi} is outside [0, {limit}) for closure `{name}`")]
+    #[error("phi = {} is outside (0, φ_max = {}) for closure `{}` (φ_max: its packing limit)", compact(*phi), compact(*limit), cut(name))]
     PhiOutOfRange { phi: f64, limit: f64, name: String },
-    #[error("closure `{name}` has no steady homogeneous shear at phi = {phi}: {why}")]
-    NoSteadyState { phi: f64, name: String, why: String },
+    #[error("closure `{}` has no steady homogeneous shear at phi = {}, shear rate {} 1/s: {why}", cut(name), compact(*phi), compact(*shear_rate))]
+    NoSteadyState {
+        phi: f64,
+        shear_rate: f64,
+        name: String,
+        why: String,
+    },
+    #[error("inertial number I = {} for closure `{}`: {why}", compact(*inertial_number), cut(name))]
+    InertialNumber {
+        inertial_number: f64,
+        name: String,
+        why: String,
+    },
+    #[error("closure `{}` gives a non-finite {quantity} = {value} at phi = {}, shear rate {} 1/s{detail}", cut(name), compact(*phi), compact(*shear_rate))]
+    NonFinite {
+        quantity: &'static str,
+        value: f64,
+        phi: f64,
+        shear_rate: f64,
+        name: String,
+        /// The material state (e, μ) where the closure has one, as ", e = …, μ = …".
+        detail: String,
+    },
 }
 
 /// Bracket for the temperature search, in units of (γ̇d)²: far beyond any
@@ -51,7 +73,7 @@ const BISECTION_STEPS: usize = 100;
 /// closure, such as a frictional pressure in Pa, make the result depend on it).
 pub fn at_phi(closure: &dyn Closure, phi: f64, shear_rate: f64) -> Result<ShearState, ShearError> {
     let limit = closure.phi_limit();
-    if !(0.0..limit).contains(&phi) || phi == 0.0 {
+    if !(phi > 0.0 && phi < limit) {
         return Err(ShearError::PhiOutOfRange {
             phi,
             limit,
@@ -70,6 +92,7 @@ pub fn at_phi(closure: &dyn Closure, phi: f64, shear_rate: f64) -> Result<ShearS
     };
     let no_steady = |why: &str| ShearError::NoSteadyState {
         phi,
+        shear_rate,
         name: closure.name().to_owned(),
         why: why.to_owned(),
     };
@@ -77,13 +100,21 @@ pub fn at_phi(closure: &dyn Closure, phi: f64, shear_rate: f64) -> Result<ShearS
     let theta = match closure.kind() {
         ClosureKind::Rheology => {
             let mu_i = RheologyShear::new(closure, phi, shear_rate).ok_or_else(|| {
-                no_steady("an incompressible rheology fixes no pressure at given phi; give a dilatancy law φ(I)")
+                no_steady("an incompressible rheology fixes no pressure at given phi: evaluate it at given I (--inertial-number), or give a dilatancy law φ(I)")
             })?;
-            return Ok(mu_i.state);
+            return finite(closure, mu_i.state, shear_rate);
         }
-        ClosureKind::AlgebraicTemperature => closure
-            .algebraic_theta(phi, shear_rate)
-            .ok_or_else(|| no_steady("closure gives no algebraic temperature"))?,
+        ClosureKind::AlgebraicTemperature => {
+            let theta = closure
+                .algebraic_theta(phi, shear_rate)
+                .ok_or_else(|| no_steady("closure gives no algebraic temperature"))?;
+            if !theta.is_finite() {
+                return Err(no_steady(&format!(
+                    "its algebraic temperature is {theta} (Θ_dil = J/K′ is infinite without dissipation: e_eff = 1?)"
+                )));
+            }
+            theta
+        }
         ClosureKind::KineticTheory => {
             // Net source f(Θ) = γ̇ τ_kin − Γ; frictional stress works on the mean flow
             // only (its energy goes straight to heat), so it is not a source of Θ.
@@ -97,10 +128,24 @@ pub fn at_phi(closure: &dyn Closure, phi: f64, shear_rate: f64) -> Result<ShearS
                 THETA_STAR_BRACKET.1 * scale_theta,
             );
             let (flo, fhi) = (net(lo), net(hi));
-            if !(flo > 0.0 && fhi < 0.0) {
-                return Err(no_steady(
-                    "the energy balance has no root (production never equals dissipation; e = 1?)",
-                ));
+            let (t_lo, t_hi) = (compact(THETA_STAR_BRACKET.0), compact(THETA_STAR_BRACKET.1));
+            if !(flo.is_finite() && fhi.is_finite()) {
+                return Err(no_steady(&format!(
+                    "the energy balance γ̇τ − Γ is not finite at the ends Θ/(γ̇d)² = {t_lo}, {t_hi} of the search ({}, {})",
+                    compact(flo),
+                    compact(fhi)
+                )));
+            }
+            if flo <= 0.0 {
+                return Err(no_steady(&format!(
+                    "dissipation exceeds shear heating even at Θ/(γ̇d)² = {t_lo}: no temperature balances them"
+                )));
+            }
+            if fhi >= 0.0 {
+                return Err(no_steady(&format!(
+                    "shear heating exceeds dissipation even at Θ/(γ̇d)² = {t_hi}: the grains heat without bound (e = {}, no other dissipation)",
+                    compact(m.e)
+                )));
             }
             for _ in 0..BISECTION_STEPS {
                 let mid = (lo * hi).sqrt();
@@ -116,7 +161,7 @@ pub fn at_phi(closure: &dyn Closure, phi: f64, shear_rate: f64) -> Result<ShearS
     let r = closure.response(&state(theta));
     let p_star = r.pressure / scale_stress;
     let tau_star = r.shear_viscosity * shear_rate / scale_stress;
-    Ok(ShearState {
+    let state = ShearState {
         phi,
         e: Some(m.e),
         mu: Some(m.mu),
@@ -126,17 +171,117 @@ pub fn at_phi(closure: &dyn Closure, phi: f64, shear_rate: f64) -> Result<ShearS
         tau_star,
         stress_ratio: tau_star / p_star,
         inertial_number: 1.0 / p_star.sqrt(),
-    })
+    };
+    finite(closure, state, shear_rate)
 }
 
-/// μ(I) in homogeneous shear: I from the dilatancy law, then p = ρ_s (γ̇d/I)².
+/// The state, or an error naming the first non-finite quantity: no NaN or ∞ leaves
+/// this module (a non-finite value is a closure evaluated outside its range).
+fn finite(closure: &dyn Closure, s: ShearState, shear_rate: f64) -> Result<ShearState, ShearError> {
+    let quantities = [
+        ("g0", s.g0),
+        ("Θ/(γ̇d)²", s.theta_star),
+        ("p/(ρ_s γ̇² d²)", Some(s.p_star)),
+        ("τ/(ρ_s γ̇² d²)", Some(s.tau_star)),
+        ("τ/p", Some(s.stress_ratio)),
+        ("inertial number I", Some(s.inertial_number)),
+    ];
+    match quantities
+        .into_iter()
+        .find(|(_, v)| v.is_some_and(|v| !v.is_finite()))
+    {
+        None => Ok(s),
+        Some((quantity, value)) => Err(ShearError::NonFinite {
+            quantity,
+            value: value.unwrap_or(f64::NAN),
+            phi: s.phi,
+            shear_rate,
+            name: closure.name().to_owned(),
+            detail: match (s.e, s.mu) {
+                (Some(e), Some(mu)) => format!(", e = {}, μ = {}", compact(e), compact(mu)),
+                _ => String::new(),
+            },
+        }),
+    }
+}
+
+/// Largest inertial number accepted by [`at_inertial_number`]: μ(I) fits stop near
+/// I ≈ 1 and the law is ill-posed above ~0.5 (Barker et al. 2015); 100 is beyond any flow.
+pub const INERTIAL_NUMBER_MAX: f64 = 100.0;
+
+/// Steady simple shear of a μ(I) rheology at inertial number I: p = ρ_s (γ̇d/I)²,
+/// τ = μ(I) p, and φ from the dilatancy law (the fixed φ of an incompressible one).
+pub fn at_inertial_number(
+    closure: &dyn Closure,
+    inertial_number: f64,
+    shear_rate: f64,
+) -> Result<ShearState, ShearError> {
+    let i = inertial_number;
+    let phi = closure
+        .dilatancy_phi(i)
+        .or_else(|| closure.incompressible_phi())
+        .unwrap_or(f64::NAN);
+    let out_of_range = |why: String| ShearError::InertialNumber {
+        inertial_number: i,
+        name: closure.name().to_owned(),
+        why,
+    };
+    if closure.kind() != ClosureKind::Rheology {
+        return Err(out_of_range(
+            "only a mu-i rheology is parametrised by I; give --phi for a kinetic closure".into(),
+        ));
+    }
+    if !(i > 0.0 && i <= INERTIAL_NUMBER_MAX) {
+        return Err(out_of_range(format!(
+            "allowed range is (0, {}]",
+            compact(INERTIAL_NUMBER_MAX)
+        )));
+    }
+    if !(phi > 0.0) {
+        return Err(out_of_range(format!(
+            "the dilatancy law gives φ(I) = {} ≤ 0: I is beyond its range",
+            compact(phi)
+        )));
+    }
+    finite(
+        closure,
+        rheology_state(closure, phi, i, shear_rate),
+        shear_rate,
+    )
+}
+
+/// The μ(I) state at (φ, I): p = ρ_s (γ̇d/I)², τ from the closure.
+fn rheology_state(closure: &dyn Closure, phi: f64, i: f64, shear_rate: f64) -> ShearState {
+    let m = *closure.material();
+    let scale = m.rho_s * (shear_rate * m.d).powi(2);
+    let p = scale / (i * i);
+    let r = closure.response(&LocalState {
+        phi,
+        shear_rate,
+        pressure: p,
+        ..Default::default()
+    });
+    let tau_star = r.shear_viscosity * shear_rate / scale;
+    ShearState {
+        phi,
+        e: None,
+        mu: None,
+        g0: None,
+        theta_star: None,
+        p_star: p / scale,
+        tau_star,
+        stress_ratio: tau_star * scale / p,
+        inertial_number: i,
+    }
+}
+
+/// μ(I) in homogeneous shear at given φ: I from inverting the dilatancy law.
 struct RheologyShear {
     state: ShearState,
 }
 
 impl RheologyShear {
     fn new(closure: &dyn Closure, phi: f64, shear_rate: f64) -> Option<Self> {
-        let m = *closure.material();
         // Invert φ(I) by bisection on I ∈ [0, I_max]: φ(I) decreases with I.
         let target = |i: f64| closure.dilatancy_phi(i).map(|p| p - phi);
         let (mut lo, mut hi) = (0.0, 1.0);
@@ -157,28 +302,8 @@ impl RheologyShear {
                 hi = mid;
             }
         }
-        let i = 0.5 * (lo + hi);
-        let p = m.rho_s * (shear_rate * m.d / i).powi(2);
-        let r = closure.response(&LocalState {
-            phi,
-            shear_rate,
-            pressure: p,
-            ..Default::default()
-        });
-        let scale = m.rho_s * (shear_rate * m.d).powi(2);
-        let tau_star = r.shear_viscosity * shear_rate / scale;
         Some(Self {
-            state: ShearState {
-                phi,
-                e: None,
-                mu: None,
-                g0: None,
-                theta_star: None,
-                p_star: p / scale,
-                tau_star,
-                stress_ratio: tau_star * scale / p,
-                inertial_number: i,
-            },
+            state: rheology_state(closure, phi, 0.5 * (lo + hi), shear_rate),
         })
     }
 }
@@ -204,6 +329,7 @@ mod tests {
                 mu: 0.0,
                 d: 1.0,
                 rho_s: 1.0,
+                phi_max: None,
             },
             radial: RadialModel::CarnahanStarling {},
             gd: GdOptions {

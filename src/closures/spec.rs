@@ -2,6 +2,7 @@
 //! its validation (every error names the file, the key and the allowed range)
 //! and the construction of the [`Closure`] it describes.
 
+use super::check_size_density;
 use super::dissipation_length::DissipationLength;
 use super::frictional::FrictionalModel;
 use super::garzo_dufty::GdOptions;
@@ -11,7 +12,7 @@ use super::radial::RadialModel;
 use super::restitution::RestitutionModel;
 use super::stress_ratio::StressRatioModel;
 use super::{Closure, Material};
-use crate::input::{check_range, from_table, read_toml, InputError};
+use crate::input::{compact, from_table, read_toml, Checker, InputError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -50,6 +51,36 @@ pub struct KineticSpec {
 }
 
 impl KineticSpec {
+    /// Check every family's parameters, then what the families ask of each other
+    /// (`file` names the file; each family names its table).
+    pub fn check(&self, file: &Checker) -> Result<(), InputError> {
+        self.material.check(&file.table("material"))?;
+        self.radial.check(&file.table("radial"))?;
+        self.restitution.check(&file.table("restitution"))?;
+        self.stress_ratio.check(&file.table("stress_ratio"))?;
+        self.dissipation_length
+            .check(&file.table("dissipation_length"))?;
+        self.frictional.check(&file.table("frictional"))?;
+        if let (Some(phi_max), Some(diverges)) = (self.material.phi_max, self.radial.divergence()) {
+            if phi_max > diverges {
+                return Err(file.table("material").error(
+                    "phi_max",
+                    &compact(phi_max),
+                    format!(
+                        "above the φ = {} where the radial g0 diverges; allowed range is (0, {}]",
+                        compact(diverges),
+                        compact(diverges)
+                    ),
+                ));
+            }
+        }
+        let e_eff = self
+            .restitution
+            .effective(self.material.e, self.material.mu);
+        self.stress_ratio
+            .check_with(file, &self.radial, &self.material, e_eff)
+    }
+
     /// The stack this description builds.
     pub fn stack(&self) -> KineticStack {
         KineticStack {
@@ -177,112 +208,16 @@ impl ClosureFile {
     }
 
     fn validate(&self) -> Result<(), InputError> {
-        let p = self.path.as_path();
-        let inf = f64::INFINITY;
-        let positive = |key: &str, v: f64| check_range(p, key, v, 0.0, true, inf, true);
-        let nonneg = |key: &str, v: f64| check_range(p, key, v, 0.0, false, inf, true);
+        let at = |table| Checker::new(&self.path, table);
         match &self.spec {
-            ClosureSpec::KineticTheory(k) => {
-                check_range(p, "material.e", k.material.e, 0.0, true, 1.0, false)?;
-                nonneg("material.mu", k.material.mu)?;
-                positive("material.d", k.material.d)?;
-                positive("material.rho_s", k.material.rho_s)?;
-                for (key, v, lo, hi) in k.radial.ranges() {
-                    check_range(p, &format!("radial.{key}"), v, lo, true, hi, true)?;
-                }
-                if let RestitutionModel::Friction { a, b, .. } = k.restitution {
-                    nonneg("restitution.a", a)?;
-                    nonneg("restitution.b", b)?;
-                }
-                match k.stress_ratio {
-                    StressRatioModel::None {} => {}
-                    StressRatioModel::Seed { eta_s, alpha2, i0 } => {
-                        nonneg("stress_ratio.eta_s", eta_s)?;
-                        nonneg("stress_ratio.alpha2", alpha2)?;
-                        positive("stress_ratio.i0", i0)?;
-                    }
-                    StressRatioModel::ChialvoSundaresan2013 {
-                        eta_s,
-                        i0,
-                        alpha,
-                        alpha1,
-                        ..
-                    } => {
-                        nonneg("stress_ratio.eta_s", eta_s)?;
-                        positive("stress_ratio.i0", i0)?;
-                        nonneg("stress_ratio.alpha", alpha)?;
-                        nonneg("stress_ratio.alpha1", alpha1)?;
-                        if matches!(k.radial, RadialModel::CarnahanStarling {}) {
-                            return Err(InputError::Range {
-                                path: p.to_owned(),
-                                key: "radial.model".into(),
-                                value: "carnahan-starling".into(),
-                                allowed: "stress_ratio chialvo-sundaresan-2013 needs φ_c: use torquato, chialvo-sundaresan or ma-ahmadi".into(),
-                            });
-                        }
-                    }
-                }
-                if let DissipationLength::JenkinsBerzi { c } = k.dissipation_length {
-                    positive("dissipation_length.c", c)?;
-                }
-                if let FrictionalModel::Schaeffer {
-                    friction_angle_deg, ..
-                }
-                | FrictionalModel::SrivastavaSundaresan {
-                    friction_angle_deg, ..
-                } = k.frictional
-                {
-                    let key = "frictional.friction_angle_deg";
-                    check_range(p, key, friction_angle_deg, 0.0, true, 90.0, true)?;
-                }
-                match k.frictional {
-                    FrictionalModel::None {} => {}
-                    FrictionalModel::Schaeffer { phi_min, a, .. } => {
-                        check_range(p, "frictional.phi_min", phi_min, 0.0, true, 1.0, true)?;
-                        nonneg("frictional.a", a)?;
-                    }
-                    FrictionalModel::SrivastavaSundaresan {
-                        fr,
-                        r,
-                        s,
-                        phi_min,
-                        phi_max,
-                        ..
-                    } => {
-                        check_range(p, "frictional.phi_max", phi_max, 0.0, true, 1.0, true)?;
-                        check_range(p, "frictional.phi_min", phi_min, 0.0, true, phi_max, true)?;
-                        nonneg("frictional.fr", fr)?;
-                        nonneg("frictional.r", r)?;
-                        nonneg("frictional.s", s)?;
-                    }
-                }
-            }
+            ClosureSpec::KineticTheory(k) => k.check(&at("")),
             ClosureSpec::MuI(m) => {
-                positive("material.d", m.material.d)?;
-                positive("material.rho_s", m.material.rho_s)?;
-                nonneg("mu_i.mu_s", m.mu_i.mu_s)?;
-                check_range(p, "mu_i.mu_2", m.mu_i.mu_2, m.mu_i.mu_s, true, inf, true)?;
-                positive("mu_i.i0", m.mu_i.i0)?;
-                positive("mu_i.min_shear_rate", m.mu_i.min_shear_rate)?;
-                match m.dilatancy {
-                    Dilatancy::Incompressible { phi } => {
-                        check_range(p, "dilatancy.phi", phi, 0.0, true, 1.0, true)?
-                    }
-                    Dilatancy::Linear { phi_max, phi_min } => {
-                        check_range(p, "dilatancy.phi_max", phi_max, 0.0, true, 1.0, true)?;
-                        check_range(p, "dilatancy.phi_min", phi_min, 0.0, true, phi_max, true)?;
-                    }
-                    Dilatancy::Rational { phi_c, b } => {
-                        check_range(p, "dilatancy.phi_c", phi_c, 0.0, true, 1.0, true)?;
-                        positive("dilatancy.b", b)?;
-                    }
-                }
-                if let Regularisation::BarkerGray { alpha } = m.regularisation {
-                    positive("regularisation.alpha", alpha)?;
-                }
+                check_size_density(&at("material"), m.material.d, m.material.rho_s)?;
+                m.mu_i.check(&at("mu_i"))?;
+                m.dilatancy.check(&at("dilatancy"))?;
+                m.regularisation.check(&at("regularisation"))
             }
         }
-        Ok(())
     }
 
     /// Build the closure the file describes.
@@ -297,6 +232,7 @@ impl ClosureFile {
                     mu: 0.0,
                     d: m.material.d,
                     rho_s: m.material.rho_s,
+                    phi_max: None,
                 },
                 m.mu_i,
                 m.dilatancy,

@@ -7,16 +7,21 @@
 //! - the Chialvo & Sundaresan (Phys. Fluids 25, 070603, 2013) published blend of
 //!   dilute kinetic theory and a dense inertial law, with algebraic Θ.
 
+use crate::input::{Checker, InputError, Interval};
 use serde::{Deserialize, Serialize};
 
 /// Defaults of the published Chialvo–Sundaresan 2013 model (their Table 2, as
 /// coded in the Sundaresan group's twoPhaseEulerFoamPU).
 pub mod cs2013 {
+    use crate::input::Interval;
     pub const I0: f64 = 0.2;
     pub const ALPHA: f64 = 0.36;
     pub const ALPHA1: f64 = 0.06;
     /// Exponent on (1 − e²) in ψ; one source prints −2/3 (closures.md §4).
     pub const PSI_EXPONENT: f64 = -1.5;
+    /// Range of the exponent k on (1 − e²) in ψ: the two printed values are −3/2 and
+    /// −2/3; k > 0 would make friction matter less the more elastic the grains.
+    pub const PSI_EXPONENT_RANGE: Interval = Interval::closed(-2.0, 0.0);
     /// The solver never evaluates Θ_dense closer to φ_c than this gap (the
     /// authors' code caps φ_c − φ at 0.01 for the same reason).
     pub const MIN_GAP: f64 = 0.01;
@@ -55,6 +60,79 @@ pub enum StressRatioModel {
     },
 }
 
+/// Largest stress ratio η_s or rise α2 accepted: measured yield stress ratios of
+/// frictional spheres are 0.1–0.6; 10 is far beyond any granular material.
+const RATIO_MAX: f64 = 10.0;
+/// Largest inertial-number scale I0 accepted (fits give 0.2–0.3).
+const I0_MAX: f64 = 10.0;
+
+impl StressRatioModel {
+    /// Range-check the model's parameters (`c` names the `[stress_ratio]` table).
+    pub fn check(&self, c: &Checker) -> Result<(), InputError> {
+        let ratio = Interval::closed(0.0, RATIO_MAX);
+        let i0_range = Interval::open_closed(0.0, I0_MAX);
+        match *self {
+            StressRatioModel::None {} => Ok(()),
+            StressRatioModel::Seed { eta_s, alpha2, i0 } => {
+                c.within("eta_s", eta_s, ratio)?;
+                c.within("alpha2", alpha2, ratio)?;
+                c.within("i0", i0, i0_range)
+            }
+            StressRatioModel::ChialvoSundaresan2013 {
+                eta_s,
+                i0,
+                alpha,
+                alpha1,
+                psi_exponent,
+            } => {
+                c.within("eta_s", eta_s, ratio)?;
+                c.within("i0", i0, i0_range)?;
+                c.within("alpha", alpha, ratio)?;
+                c.within("alpha1", alpha1, ratio)?;
+                c.within("psi_exponent", psi_exponent, cs2013::PSI_EXPONENT_RANGE)
+            }
+        }
+    }
+}
+
+impl StressRatioModel {
+    /// What the model asks of the rest of the stack (`file` names the file):
+    /// CS 2013 needs a g0 with a jamming point φ_c (Θ_dense ∝ 1/√(φ_c − φ)), and a
+    /// finite dilute slope β, which ψ ∝ (1 − e²)^k loses at e = 1 with friction
+    /// (see [`cs_psi_factor`]).
+    pub fn check_with(
+        &self,
+        file: &Checker,
+        radial: &super::radial::RadialModel,
+        material: &super::Material,
+        e_eff: f64,
+    ) -> Result<(), InputError> {
+        let StressRatioModel::ChialvoSundaresan2013 { psi_exponent, .. } = *self else {
+            return Ok(());
+        };
+        if radial.divergence().is_none() {
+            return Err(file.error(
+                "radial.model",
+                "carnahan-starling",
+                "stress_ratio chialvo-sundaresan-2013 needs φ_c: use torquato, chialvo-sundaresan or ma-ahmadi",
+            ));
+        }
+        // q = 1 is enough to decide finiteness: GD99's cumulant factors are O(1).
+        if cs_psi_factor(material.e, e_eff, material.mu, psi_exponent, 1.0).is_infinite() {
+            return Err(file.error(
+                "material.e",
+                &crate::input::compact(material.e),
+                format!(
+                    "stress_ratio chialvo-sundaresan-2013 with μ = {} has an infinite dilute slope β at e = 1 (ψ ∝ (1 − e²)^psi_exponent, CS 2013 eq. 32, psi_exponent = {}): use e < 1, μ = 0 or psi_exponent ≥ −0.5",
+                    crate::input::compact(material.mu),
+                    crate::input::compact(psi_exponent)
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 fn d_i0() -> f64 {
     cs2013::I0
 }
@@ -84,9 +162,38 @@ pub fn cs_blend(i_hat: f64, i0: f64) -> f64 {
     1.0 / ((i0 / i_hat).powf(1.5) + 1.0)
 }
 
-/// Friction factor ψ = 1 + (3/10)(1 − e²)^k (1 − e^(−8μ)) of CS 2013.
+/// Friction factor ψ = 1 + (3/10)(1 − e²)^k (1 − e^(−8μ)) of CS 2013 (eq. 32 as
+/// numbered in the authors' code), at e < 1 or μ = 0 (ψ = 1 for frictionless grains
+/// at every e, so also in the limit e → 1).
 pub fn cs_psi(e: f64, mu: f64, exponent: f64) -> f64 {
+    if mu == 0.0 {
+        return 1.0;
+    }
     1.0 + 0.3 * (1.0 - e * e).powf(exponent) * (1.0 - (-8.0 * mu).exp())
+}
+
+/// ψ √(K/K′) of the CS 2013 dilute slope β = φ ψ J_CS √(K/(K′H)) (eq. 33), in a form
+/// that holds up to e = 1.
+///
+/// K = (12/√π) φ² χ (1 − e²) and K′ the same with e_eff (eq. 26) both vanish as
+/// e → 1 while ψ diverges as (1 − e²)^k, so the product is 0·∞ in floating point.
+/// With s = 1 − e², s′ = 1 − e_eff² > 0 and `q` the ratio of the remaining factors
+/// of K/K′ (GD99's (1 + 3c*/32), 1 at c* = 0):
+///   ψ √(K/K′) = √(q/s′) [√s + (3/10)(1 − e^(−8μ)) s^(k + 1/2)],
+/// whose limit s → 0 is 0 for k > −1/2, (3/10)(1 − e^(−8μ))√(q/s′) for k = −1/2 and
+/// +∞ for k < −1/2 (the published k = −3/2: β, and τ/p, diverge for elastic
+/// frictional grains). When e_eff = e (no friction loss), K = K′ and the factor is ψ.
+pub fn cs_psi_factor(e: f64, e_eff: f64, mu: f64, exponent: f64, q: f64) -> f64 {
+    if e_eff >= e {
+        return cs_psi(e, mu, exponent);
+    }
+    let (s, s_eff) = (1.0 - e * e, 1.0 - e_eff * e_eff);
+    let friction = if mu == 0.0 {
+        0.0
+    } else {
+        0.3 * (1.0 - (-8.0 * mu).exp()) * s.powf(exponent + 0.5)
+    };
+    (q / s_eff).sqrt() * (s.sqrt() + friction)
 }
 
 /// CS 2013 stress ratio τ/p from Î = I/φ, the dilute slope β and the model constants.
@@ -115,6 +222,37 @@ mod tests {
     }
 
     #[test]
+    fn psi_factor_is_psi_times_root_k_ratio_and_has_its_elastic_limit() {
+        // Below e = 1 the factor is ψ √((1 − e²)/(1 − e_eff²)) at q = 1, written out.
+        let (e, e_eff, mu, k) = (0.9, 0.75, 0.5, -1.5);
+        let direct = cs_psi(e, mu, k) * ((1.0 - e * e) / (1.0 - e_eff * e_eff)).sqrt();
+        assert_relative_eq!(
+            cs_psi_factor(e, e_eff, mu, k, 1.0),
+            direct,
+            max_relative = 1e-14
+        );
+        // e → 1 with friction: k = −1/2 has the finite limit 0.3 (1 − e^(−8μ))/√s′,
+        // and the formula is continuous into it (e = 1 − 1e-12 agrees to 1e-5).
+        let s_eff = 1.0 - e_eff * e_eff;
+        let limit = 0.3 * (1.0 - (-8.0 * mu).exp()) / s_eff.sqrt();
+        assert_relative_eq!(
+            cs_psi_factor(1.0, e_eff, mu, -0.5, 1.0),
+            limit,
+            max_relative = 1e-14
+        );
+        assert_relative_eq!(
+            cs_psi_factor(1.0 - 1e-12, e_eff, mu, -0.5, 1.0),
+            limit,
+            max_relative = 1e-5
+        );
+        // k > −1/2: the friction term vanishes with s; k < −1/2: it diverges (+∞, not NaN).
+        assert_eq!(cs_psi_factor(1.0, e_eff, mu, -0.25, 1.0), 0.0);
+        assert_eq!(cs_psi_factor(1.0, e_eff, mu, -1.5, 1.0), f64::INFINITY);
+        // Frictionless: no loss (e_eff = e), ψ = 1.
+        assert_eq!(cs_psi_factor(1.0, 1.0, 0.0, -1.5, 1.0), 1.0);
+    }
+
+    #[test]
     fn cs_limits() {
         // Quasi-static (Î → 0): τ/p → η_s. Dilute (Î → ∞): τ/p → β Î.
         assert_relative_eq!(
@@ -130,6 +268,8 @@ mod tests {
         );
         // Frictionless: ψ = 1 exactly.
         assert_eq!(cs_psi(0.9, 0.0, -1.5), 1.0);
+        // Frictionless grains: ψ = 1 also at e = 1 (no 0·∞).
+        assert_eq!(cs_psi(1.0, 0.0, -1.5), 1.0);
         // Θ_dense capped at the minimum gap.
         assert_relative_eq!(
             cs_theta_dense_star(0.7, 0.6, 0.06),
