@@ -127,7 +127,9 @@ fn phi_at_or_beyond_phi_c_is_a_clear_error() {
     assert!(
         err.contains("closures/chialvo-sundaresan.toml")
             && err.contains("--phi")
-            && err.contains("[0, 0.587)"),
+            // The open interval (0, φ_max): φ = 0 is outside it too (issue 8 item 12
+            // pinned the old, contradictory "[0, 0.587)").
+            && err.contains("(0, φ_max = 0.587)"),
         "{err}"
     );
     assert_eq!(err.trim().lines().count(), 1, "{err}");
@@ -201,6 +203,170 @@ fn plot_writes_a_figure_with_every_closure() {
     );
     let svg = std::fs::read_to_string(&out_path).unwrap();
     assert!(svg.contains("Garzó–Dufty 1999") && svg.contains("Chialvo–Sundaresan 2013"));
-    // Three panels, one curve per closure each.
-    assert!(svg.matches("<polyline").count() >= 6);
+    // Four panels, one curve per closure each (dashed curves are several polylines).
+    assert!(svg.matches("<polyline").count() >= 8);
+}
+
+fn stderr_line(out: &std::process::Output) -> String {
+    assert!(!out.status.success(), "expected a failure");
+    let err = String::from_utf8_lossy(&out.stderr).trim().to_owned();
+    assert_eq!(err.lines().count(), 1, "one line: {err}");
+    err
+}
+
+#[test]
+fn issue_8_elastic_cs2013_is_an_error_naming_e_not_nan() {
+    // ψ ∝ (1 − e²)^(−3/2) makes CS 2013's dilute slope β infinite at e = 1 with μ = 0.5
+    // (the analytic limit of ψ √(K/K′)); the CSV used to print NaN.
+    let out = granflow(&[
+        "closure",
+        "shear",
+        "--closure",
+        "closures/chialvo-sundaresan-2013.toml",
+        "--phi",
+        "0.3",
+        "--e",
+        "1",
+        "--format",
+        "csv",
+    ]);
+    let err = stderr_line(&out);
+    assert!(
+        err.contains("material.e") && err.contains("psi_exponent") && !err.contains("NaN"),
+        "{err}"
+    );
+    assert!(out.stdout.is_empty(), "no partial CSV");
+}
+
+#[test]
+fn issue_8_unclear_errors_are_clear() {
+    // --phi 0: the open interval; a non-finite range part; shear rates outside a
+    // physical range; a huge diameter named by its key, compactly.
+    let cases: [(&[&str], &str); 5] = [
+        (&["--phi", "0"], "outside (0, φ_max = 0.64)"),
+        (&["--phi", "0.1:nan:0.1"], "`nan` is not a finite number"),
+        (
+            &["--phi", "0.3", "--shear-rate", "1e-200"],
+            "--shear-rate 1e-200: allowed range is [1e-6, 1e6]",
+        ),
+        (
+            &["--phi", "0.3", "--shear-rate", "inf"],
+            "--shear-rate inf: allowed range",
+        ),
+        (&["--phi", "0.3", "--e", "1"], "heat without bound (e = 1"),
+    ];
+    for (args, expect) in cases {
+        let mut all = vec!["closure", "shear", "--closure", "closures/garzo-dufty.toml"];
+        all.extend_from_slice(args);
+        let err = stderr_line(&granflow(&all));
+        assert!(err.contains(expect), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn mu_i_shear_is_tau_over_p_against_inertial_number() {
+    // Incompressible μ(I) glass beads (Jop et al. 2005): at I = I0 = 0.279,
+    // μ = (μ_s + μ_2)/2 = 0.512665, and φ is the law's fixed 0.6.
+    let out = granflow(&[
+        "closure",
+        "shear",
+        "--closure",
+        "closures/mu-i-glass-beads.toml",
+        "--inertial-number",
+        "0.279",
+        "--format",
+        "json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(rel(v[0]["stress_ratio"].as_f64().unwrap(), 0.512665) < 1e-6);
+    assert_eq!(v[0]["phi"].as_f64().unwrap(), 0.6);
+    assert!(v[0]["theta_star"].is_null(), "a rheology has no Θ");
+}
+
+#[test]
+fn coeffs_on_a_mu_i_file_says_what_is_wrong() {
+    let err = stderr_line(&granflow(&[
+        "closure",
+        "coeffs",
+        "--closure",
+        "closures/mu-i-glass-beads.toml",
+        "--phi",
+        "0.3",
+    ]));
+    assert!(
+        err.contains("kinetic-theory") && !err.contains("--e"),
+        "{err}"
+    );
+}
+
+#[test]
+fn plot_names_the_closures_it_cannot_draw_and_writes_into_a_new_folder() {
+    // The incompressible μ(I) file has no Θ(φ) or p(φ) (it used to abort the figure);
+    // an elastic GD99 (e = 1) has no steady state anywhere: both are named on the figure.
+    let dir = tempfile::tempdir().unwrap();
+    let out_path = dir.path().join("new/folder/cmp.svg");
+    let out = granflow(&[
+        "closure",
+        "plot",
+        "--closure",
+        "closures/garzo-dufty-c0.toml",
+        "--closure",
+        "closures/mu-i-glass-beads.toml",
+        "--out",
+        out_path.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let svg = std::fs::read_to_string(&out_path).unwrap();
+    assert!(
+        svg.contains("μ(I), glass beads: not in the granular temperature and pressure panels"),
+        "note missing"
+    );
+    let out = granflow(&[
+        "closure",
+        "plot",
+        "--closure",
+        "closures/garzo-dufty-c0.toml",
+        "--closure",
+        "closures/garzo-dufty.toml",
+        "--e",
+        "1",
+        "--out",
+        out_path.to_str().unwrap(),
+    ]);
+    let err = stderr_line(&out);
+    assert!(err.contains("no closure has a steady state"), "{err}");
+}
+
+#[test]
+fn shear_out_into_a_missing_folder_is_created_and_an_unwritable_one_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("a/b/s.json");
+    let args = |p: &str| {
+        granflow(&[
+            "closure",
+            "shear",
+            "--closure",
+            "closures/garzo-dufty.toml",
+            "--phi",
+            "0.3",
+            "--out",
+            p,
+        ])
+    };
+    assert!(args(path.to_str().unwrap()).status.success());
+    assert!(path.exists());
+    let err = stderr_line(&args("/proc/granflow-test/s.json"));
+    assert!(
+        err.contains("/proc/granflow-test") && err.contains("cannot write"),
+        "{err}"
+    );
 }

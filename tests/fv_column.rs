@@ -145,8 +145,10 @@ fn closure_driving_phi_to_phi_c_does_not_blow_up() {
 #[test]
 fn chute_column_conserves_mass_to_round_off() {
     // The mass coordinate holds Δm_i fixed; Σ ρ_s φ_i Δz_i must return the held-up mass to
-    // round-off after a solve that moves φ from its initial guess.
-    let c = closure("garzo-dufty.toml");
+    // round-off after a solve that moves φ from its initial guess. The stack is the main
+    // job's, bounded by φ_max = 0.64: plain GD99 with the Carnahan–Starling g0 has no steady
+    // state below random close packing on this chute (it piled up to φ = 0.75, issue 9).
+    let c = closure("garzo-dufty-frictional.toml");
     let n = 60;
     let m = 10.0;
     let theta = 15f64.to_radians();

@@ -237,7 +237,7 @@ pub fn at_inertial_number(
             compact(INERTIAL_NUMBER_MAX)
         )));
     }
-    if !(phi > 0.0) {
+    if phi.is_nan() || phi <= 0.0 {
         return Err(out_of_range(format!(
             "the dilatancy law gives φ(I) = {} ≤ 0: I is beyond its range",
             compact(phi)

@@ -132,7 +132,11 @@ pub fn write(path: &Path, figure: &Figure) -> Result<(), PlotError> {
     paths::create_parent(path)?;
     let legend = legend_entries(figure);
     let width = PANEL_WIDTH * figure.panels.len().max(1) as u32;
-    let longest = legend.iter().map(|e| e.label().chars().count()).max().unwrap_or(0);
+    let longest = legend
+        .iter()
+        .map(|e| e.label().chars().count())
+        .max()
+        .unwrap_or(0);
     let entry_width = (LEGEND_SAMPLE_WIDTH + LEGEND_CHAR_WIDTH * longest as u32).min(width);
     let per_row = (width / entry_width).max(1) as usize;
     let legend_rows = legend.len().div_ceil(per_row) as u32;
@@ -364,7 +368,11 @@ fn tick(v: f64) -> String {
         // Ticks are round numbers; 4 significant digits drop float noise (0.30000000000000004).
         let t = format!("{v:.4}");
         let t = t.trim_end_matches('0').trim_end_matches('.');
-        if t == "-0" { "0".into() } else { t.into() }
+        if t == "-0" {
+            "0".into()
+        } else {
+            t.into()
+        }
     }
 }
 
@@ -418,12 +426,10 @@ fn clip_segment(
             }
         }
     }
-    (t0 <= t1).then(|| {
-        (
-            (a.0 + t0 * dx, a.1 + t0 * dy),
-            (a.0 + t1 * dx, a.1 + t1 * dy),
-        )
-    })
+    (t0 <= t1).then_some((
+        (a.0 + t0 * dx, a.1 + t0 * dy),
+        (a.0 + t1 * dx, a.1 + t1 * dy),
+    ))
 }
 
 /// The pieces of a polyline inside the box, each a polyline (in axis-linear
@@ -643,7 +649,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("f.svg");
         let mut second = panel();
-        second.series[0].label = "other".into();
+        second.series[0].label = "second-series".into();
         write(
             &path,
             &Figure {
@@ -655,7 +661,11 @@ mod tests {
         .unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
         assert!(text.contains("closure X: no steady state"), "{text}");
-        assert!(text.contains(">line<") && text.contains(">other<"));
+        // "line" is the first panel's label: both labels are in the one legend.
+        assert!(
+            text.contains("\nline\n") && text.contains("second-series"),
+            "{text}"
+        );
     }
 
     #[test]
