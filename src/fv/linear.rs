@@ -58,6 +58,25 @@ impl Assembly {
         }
     }
 
+    /// Factor A once for repeated solves (the pressure operator on a fixed mesh).
+    pub fn factor(&self) -> Result<Factored, LinearError> {
+        let a = SparseColMat::<usize, f64>::try_new_from_triplets(self.n, self.n, &self.entries)
+            .map_err(|e| LinearError::Build(format!("{e:?}")))?;
+        let lu = a
+            .sp_lu()
+            .map_err(|e| LinearError::Factor(format!("{e:?}")))?;
+        Ok(Factored { n: self.n, lu })
+    }
+
+    /// y_i = Σ_j |A_ij x_j| (the scale of a residual row).
+    pub fn apply_abs(&self, x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; self.n];
+        for t in &self.entries {
+            y[t.row] += (t.val * x[t.col]).abs();
+        }
+        y
+    }
+
     /// y = A x (for residual checks).
     pub fn apply(&self, x: &[f64]) -> Vec<f64> {
         let mut y = vec![0.0; self.n];
@@ -65,6 +84,27 @@ impl Assembly {
             y[t.row] += t.val * x[t.col];
         }
         y
+    }
+}
+
+/// A sparse LU factorisation kept for repeated solves.
+#[derive(Debug)]
+pub struct Factored {
+    n: usize,
+    lu: faer::sparse::linalg::solvers::Lu<usize, f64>,
+}
+
+impl Factored {
+    /// Solve A x = b with the stored factors.
+    pub fn solve(&self, b: &[f64]) -> Result<Vec<f64>, LinearError> {
+        let rhs = faer::col::Col::from_fn(self.n, |i| b[i]);
+        let x = self.lu.solve(&rhs);
+        let out: Vec<f64> = (0..self.n).map(|i| x[i]).collect();
+        if out.iter().all(|v| v.is_finite()) {
+            Ok(out)
+        } else {
+            Err(LinearError::NonFinite)
+        }
     }
 }
 

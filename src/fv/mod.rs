@@ -1,13 +1,22 @@
 //! The finite-volume solver (spec: shared/spec/continuum.md).
 //!
 //! - [`mesh`]: structured staggered grid, planar or axisymmetric, with a cell mask.
-//! - [`fields`]: φ, u, Θ, p and the derived τ, I, μ_eff.
+//! - [`fields`]: the 2D state (face velocities, p, φ) and the shear rate √(2 S:S).
 //! - [`boundary`]: side conditions, walls (no-slip, free-slip, Johnson–Jackson), free surface.
 //! - [`discretise`]: conservative two-point diffusion, upwind/TVD convection, implicit time terms.
 //! - [`linear`]: sparse LU through faer.
 //! - [`column`]: the fully developed 1D column (chute, Couette cell) — momentum, energy and
 //!   equation of state on a mass coordinate — as a residual.
 //! - [`solver`]: pseudo-time Newton with a coloured finite-difference Jacobian for it.
+//!
+//! The 2D solver (incompressible mode) beside the column, sharing the mesh and
+//! the convection kernels:
+//! - [`staggered`]: the MAC velocity unknowns, their kinds and control volumes.
+//! - [`momentum`]: both momentum components with variable viscosity, the full
+//!   deviatoric stress and the hoop stress; side and mask walls.
+//! - [`pressure`]: the Poisson equation of the projection, factored once.
+//! - [`transient`]: rotational pressure-correction stepping (backward Euler, BDF2)
+//!   and the steady solve by pseudo-time.
 
 pub mod boundary;
 pub mod column;
@@ -15,4 +24,8 @@ pub mod discretise;
 pub mod fields;
 pub mod linear;
 pub mod mesh;
+pub mod momentum;
+pub mod pressure;
 pub mod solver;
+pub mod staggered;
+pub mod transient;

@@ -1,0 +1,132 @@
+//! The pressure equation of the projection: a Poisson equation on the open
+//! cells for the pressure increment φ,
+//!
+//! Σ_faces A c_f (φ_P − φ_N)/δ_f = −V ∇·u*,   c_f = Δt/(α ρ_f),
+//!
+//! the discrete D G of the momentum faces (so the corrected velocity
+//! u = u* − c_f G φ is discretely solenoidal to the accuracy of the solve).
+//! Walls, solid cells and sides carry no correction (zero normal gradient).
+//! Without a pressure boundary the operator is singular by a constant; the
+//! first open cell is pinned to φ = 0, which is exact because the right-hand
+//! side sums to the net boundary inflow, zero for a closed or periodic domain.
+//! The matrix depends only on the mesh, ρ and Δt, so it is factored once
+//! (faer sparse LU) and reused every step.
+
+use crate::fv::linear::{Assembly, Factored, LinearError};
+use crate::fv::staggered::{Dir, NodeKind, Staggered};
+
+/// The factored pressure operator and the per-node correction coefficients.
+#[derive(Debug)]
+pub struct PressureSolver {
+    lu: Factored,
+    /// c_f = Δt/(α ρ_f) per velocity node (zero on fixed nodes).
+    coeff: Vec<f64>,
+    pin: usize,
+}
+
+impl PressureSolver {
+    /// Assemble and factor the operator for density `rho` per cell and the
+    /// effective step `dt_alpha` = Δt/α (α = 1 backward Euler, 3/2 BDF2).
+    pub fn new(s: &Staggered<'_>, rho: &[f64], dt_alpha: f64) -> Result<Self, LinearError> {
+        let m = s.mesh;
+        let mut coeff = vec![0.0; s.unknowns()];
+        for d in [Dir::X, Dir::Z] {
+            for c in 0..s.n(d.other()) {
+                for f in 0..s.n(d) + 1 {
+                    if s.kind(d, f, c) == NodeKind::Free {
+                        let (l, h) = s.sides(d, f, c);
+                        coeff[s.node(d, f, c)] = dt_alpha / (0.5 * (rho[l] + rho[h]));
+                    }
+                }
+            }
+        }
+        let pin = (0..m.cells())
+            .find(|&p| m.mask()[p])
+            .expect("a mesh with no open cell has no pressure");
+        let mut a = Assembly::new(m.cells());
+        for k in 0..m.nz() {
+            for i in 0..m.nx() {
+                let p = m.index(i, k);
+                if !m.is_open(i, k) || p == pin {
+                    a.add(p, p, 1.0);
+                    continue;
+                }
+                let mut diag = 0.0;
+                for (d, f, c, step) in faces(i, k) {
+                    let fnode = s.face_node(d, f);
+                    if s.kind(d, fnode, c) != NodeKind::Free {
+                        continue;
+                    }
+                    let nb = s.cell(d, s.neighbour(d, along(d, i, k), step).unwrap(), c);
+                    let k_f =
+                        s.face_area(d, fnode, c) * coeff[s.node(d, fnode, c)] / s.gap(d, fnode);
+                    diag += k_f;
+                    a.add(p, nb, -k_f);
+                }
+                a.add(p, p, diag);
+            }
+        }
+        Ok(Self {
+            lu: a.factor()?,
+            coeff,
+            pin,
+        })
+    }
+
+    /// Project `vel` (u*) onto the discretely solenoidal fields: returns φ and
+    /// corrects `vel` in place; `div` is ∇·u* per cell on entry.
+    pub fn project(
+        &self,
+        s: &Staggered<'_>,
+        vel: &mut [f64],
+        div: &[f64],
+    ) -> Result<Vec<f64>, LinearError> {
+        let m = s.mesh;
+        let mut b: Vec<f64> = (0..m.cells())
+            .map(|p| {
+                if m.mask()[p] {
+                    let (i, k) = (p % m.nx(), p / m.nx());
+                    -m.volume(i, k) * div[p]
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        b[self.pin] = 0.0;
+        let phi = self.lu.solve(&b)?;
+        for d in [Dir::X, Dir::Z] {
+            for c in 0..s.n(d.other()) {
+                for f in 0..s.n(d) + 1 {
+                    let j = s.node(d, f, c);
+                    match s.kind(d, f, c) {
+                        NodeKind::Free => {
+                            let (l, h) = s.sides(d, f, c);
+                            vel[j] -= self.coeff[j] * (phi[h] - phi[l]) / s.gap(d, f);
+                        }
+                        NodeKind::Image => vel[j] = vel[s.node(d, 0, c)],
+                        _ => {}
+                    }
+                }
+            }
+        }
+        Ok(phi)
+    }
+}
+
+/// Along-`d` cell index of cell (i, k).
+fn along(d: Dir, i: usize, k: usize) -> usize {
+    match d {
+        Dir::X => i,
+        Dir::Z => k,
+    }
+}
+
+/// The four faces of cell (i, k) as (component, face along, cell across, step to the neighbour).
+fn faces(i: usize, k: usize) -> [(Dir, usize, usize, isize); 4] {
+    [
+        (Dir::X, i, k, -1),
+        (Dir::X, i + 1, k, 1),
+        (Dir::Z, k, i, -1),
+        (Dir::Z, k + 1, i, 1),
+    ]
+}
