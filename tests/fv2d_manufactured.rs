@@ -129,6 +129,7 @@ fn errors(e: &Exact, n: usize) -> (f64, f64) {
         source: Some(source),
         convection: None,
         rheology: &rheology,
+        pressure_level: None,
     };
     let mut state = Fields::at_rest(&flow.grid, 1.0);
     let info = steady(

@@ -111,13 +111,17 @@ pub struct MomentumSystem {
     /// Time-term diagonal and right-hand side added to the steady rows.
     pub time_diag: Vec<f64>,
     pub time_rhs: Vec<f64>,
+    /// Per node, Σ of the magnitudes of the steady right-hand-side terms
+    /// (pressure, gravity, source, wall speeds, TVD correction): the scale of
+    /// a residual whose terms cancel.
+    pub rhs_scale: Vec<f64>,
     /// Per node, whether its row is a momentum balance (false: a fixed value).
     pub free: Vec<bool>,
 }
 
 impl MomentumSystem {
     /// Steady residual b_s − A_s u of the momentum rows at `u`, and its scale
-    /// Σ|terms|: (max |R|, max Σ|A_ij u_j| + |b_i|), both over free rows.
+    /// Σ|terms|: (max |R|, max Σ_j |A_ij u_j| + Σ|b terms|), both over free rows.
     pub fn steady_residual(&self, u: &[f64]) -> (f64, f64) {
         let au = self.matrix.apply(u);
         let scale_terms = self.matrix.apply_abs(u);
@@ -129,7 +133,7 @@ impl MomentumSystem {
             let b_s = self.rhs[j] - self.time_rhs[j];
             let au_s = au[j] - self.time_diag[j] * u[j];
             r = r.max((b_s - au_s).abs());
-            s = s.max(scale_terms[j] - self.time_diag[j] * u[j].abs() + b_s.abs());
+            s = s.max(scale_terms[j] - self.time_diag[j] * u[j].abs() + self.rhs_scale[j]);
         }
         (r, s)
     }
@@ -211,6 +215,7 @@ pub fn assemble(
         rhs: vec![0.0; n],
         time_diag: vec![0.0; n],
         time_rhs: vec![0.0; n],
+        rhs_scale: vec![0.0; n],
         free: vec![false; n],
     };
     for d in [Dir::X, Dir::Z] {
@@ -266,11 +271,13 @@ fn free_row(
     let rho = 0.5 * (t.density[cl] + t.density[ch]);
     let mu_face = 0.5 * (t.viscosity[cl] + t.viscosity[ch]);
     let adv = t.advecting;
+    let b_before = sys.rhs[p];
     let MomentumSystem {
         matrix: a,
         rhs: b,
         time_diag,
         time_rhs,
+        rhs_scale,
         ..
     } = sys;
 
@@ -407,11 +414,12 @@ fn free_row(
     }
 
     // Pressure gradient, gravity and the extra source.
-    b[p] -= (t.pressure[ch] - t.pressure[cl]) / gd * vol;
-    b[p] += rho * t.gravity[d.index()] * vol;
-    if let Some(src) = t.source {
-        b[p] += src[p] * vol;
-    }
+    let pressure = (t.pressure[ch] - t.pressure[cl]) / gd * vol;
+    let gravity = rho * t.gravity[d.index()] * vol;
+    let source = t.source.map_or(0.0, |src| src[p] * vol);
+    // Wall speeds and TVD corrections were added above.
+    rhs_scale[p] = (b[p] - b_before).abs() + pressure.abs() + gravity.abs() + source.abs();
+    b[p] += gravity + source - pressure;
 
     // Time term.
     let (diag, rhs) = match *time {

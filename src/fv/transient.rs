@@ -94,6 +94,10 @@ pub struct Flow<'a> {
     /// Convection scheme, or `None` for Stokes flow.
     pub convection: Option<Convection>,
     pub rheology: &'a dyn Rheology,
+    /// (cell, value): the pressure level, which an incompressible flow in a
+    /// closed or periodic domain leaves free, is fixed by this cell's pressure
+    /// [Pa] (a rheology that depends on p needs it); `None` leaves it floating.
+    pub pressure_level: Option<(usize, f64)>,
 }
 
 /// Time discretisation.
@@ -254,7 +258,7 @@ impl<'f, 'a> Projection<'f, 'a> {
             .project(s, &mut vel, &self.div)
             .map_err(linear)?;
         let mask = s.mesh.mask();
-        let p: Vec<f64> = (0..state.p.len())
+        let mut p: Vec<f64> = (0..state.p.len())
             .map(|j| {
                 if mask[j] {
                     state.p[j] + phi[j] - self.viscosity[j] * self.div[j]
@@ -263,6 +267,14 @@ impl<'f, 'a> Projection<'f, 'a> {
                 }
             })
             .collect();
+        if let Some((cell, value)) = flow.pressure_level {
+            let shift = value - p[cell];
+            for (pj, open) in p.iter_mut().zip(mask) {
+                if *open {
+                    *pj += shift;
+                }
+            }
+        }
         if !(vel.iter().all(|v| v.is_finite()) && p.iter().all(|v| v.is_finite())) {
             return Err(ProjectionError::NonFinite { step });
         }
