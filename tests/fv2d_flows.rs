@@ -33,6 +33,7 @@ fn flow<'a>(
         convection,
         rheology,
         pressure_level: None,
+        out_of_plane: None,
     }
 }
 

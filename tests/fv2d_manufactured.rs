@@ -130,6 +130,7 @@ fn errors(e: &Exact, n: usize) -> (f64, f64) {
         convection: None,
         rheology: &rheology,
         pressure_level: None,
+        out_of_plane: None,
     };
     let mut state = Fields::at_rest(&flow.grid, 1.0);
     let info = steady(

@@ -15,6 +15,8 @@ pub struct Fields {
     pub p: Vec<f64>,
     /// Solids volume fraction φ per cell.
     pub phi: Vec<f64>,
+    /// Out-of-plane velocity per cell [m/s] (zero unless the flow carries one).
+    pub v: Vec<f64>,
 }
 
 impl Fields {
@@ -24,6 +26,7 @@ impl Fields {
             vel: vec![0.0; s.unknowns()],
             p: vec![0.0; s.mesh.cells()],
             phi: vec![phi; s.mesh.cells()],
+            v: vec![0.0; s.mesh.cells()],
         }
     }
 

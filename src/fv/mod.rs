@@ -16,6 +16,7 @@
 //! - [`staggered`]: the MAC velocity unknowns, their kinds and control volumes.
 //! - [`momentum`]: both momentum components with variable viscosity, the full
 //!   deviatoric stress and the hoop stress; side and mask walls.
+//! - [`out_of_plane`]: the out-of-plane velocity (downslope flow of a chute cross-section).
 //! - [`pressure`]: the Poisson equation of the projection, factored once.
 //! - [`transient`]: rotational pressure-correction stepping (backward Euler, BDF2)
 //!   and the steady solve by pseudo-time.
@@ -27,6 +28,7 @@ pub mod fields;
 pub mod linear;
 pub mod mesh;
 pub mod momentum;
+pub mod out_of_plane;
 pub mod pressure;
 pub mod staggered;
 pub mod transient;

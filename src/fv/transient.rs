@@ -15,6 +15,9 @@
 //! multiplier of ∇·u = 0, as in Lagrée, Staron & Popinet (J. Fluid Mech. 686,
 //! 378, 2011); the viscosity μ(I) p/γ̇ is lagged by one step (Picard).
 //!
+//! 4. the out-of-plane component v (if any) with the same viscosity and the
+//!    corrected mass fluxes ([`out_of_plane`]); γ̇ includes its gradients.
+//!
 //! Steady problems march in pseudo-time until the scaled steady momentum
 //! residual max|b − A u − G p| / max(Σ|A_ij u_j| + |b_i|) over the free nodes
 //! falls below the tolerance; the fixed point of the scheme is the discrete
@@ -25,6 +28,7 @@ use crate::fv::discretise::{Convection, TimeTerm};
 use crate::fv::fields::{shear_rate, Fields};
 use crate::fv::linear::LinearError;
 use crate::fv::momentum::{assemble, MomentumTerms, VelocityBcs};
+use crate::fv::out_of_plane::{self, OutOfPlane};
 use crate::fv::pressure::PressureSolver;
 use crate::fv::staggered::Staggered;
 
@@ -98,6 +102,8 @@ pub struct Flow<'a> {
     /// closed or periodic domain leaves free, is fixed by this cell's pressure
     /// [Pa] (a rheology that depends on p needs it); `None` leaves it floating.
     pub pressure_level: Option<(usize, f64)>,
+    /// The out-of-plane velocity component, if the flow carries one.
+    pub out_of_plane: Option<OutOfPlane>,
 }
 
 /// Time discretisation.
@@ -176,6 +182,7 @@ pub struct Projection<'f, 'a> {
     steps: usize,
     viscosity: Vec<f64>,
     gamma: Vec<f64>,
+    gamma_oop: Vec<f64>,
     div: Vec<f64>,
 }
 
@@ -192,6 +199,7 @@ impl<'f, 'a> Projection<'f, 'a> {
             steps: 0,
             viscosity: vec![0.0; cells],
             gamma: vec![0.0; cells],
+            gamma_oop: vec![0.0; cells],
             div: vec![0.0; cells],
         }
     }
@@ -213,7 +221,7 @@ impl<'f, 'a> Projection<'f, 'a> {
                 .collect(),
             _ => state.vel.clone(),
         };
-        self.update_viscosity(&advecting, state);
+        self.update_viscosity(&advecting, &state.p, state);
         let time = match (&self.older, bdf2) {
             (Some(older), true) => TimeTerm::Bdf2 {
                 dt: self.dt,
@@ -278,17 +286,49 @@ impl<'f, 'a> Projection<'f, 'a> {
         if !(vel.iter().all(|v| v.is_finite()) && p.iter().all(|v| v.is_finite())) {
             return Err(ProjectionError::NonFinite { step });
         }
+        let mut residual = residual;
+        let v = match &flow.out_of_plane {
+            Some(oop) => {
+                // v sees the new pressure: a μ(I) viscosity μ p/γ̇ from a state
+                // that has no pressure yet (p = 0 at the start) would vanish.
+                self.update_viscosity(&vel, &p, state);
+                let (v, r) = out_of_plane::step(
+                    s,
+                    oop,
+                    &self.viscosity,
+                    &flow.density,
+                    &vel,
+                    &state.v,
+                    self.dt,
+                    flow.convection,
+                )
+                .map_err(linear)?;
+                residual = residual.max(r);
+                v
+            }
+            None => state.v.clone(),
+        };
+        if !v.iter().all(|x| x.is_finite()) {
+            return Err(ProjectionError::NonFinite { step });
+        }
         self.older = Some(std::mem::replace(&mut state.vel, vel));
         state.p = p;
+        state.v = v;
         self.steps += 1;
         Ok(residual)
     }
 
-    /// μ per cell from the rheology at the advecting velocity.
-    fn update_viscosity(&mut self, vel: &[f64], state: &Fields) {
+    /// μ per cell from the rheology at velocity `vel` (and the state's v) and `pressure`.
+    fn update_viscosity(&mut self, vel: &[f64], pressure: &[f64], state: &Fields) {
         let s = &self.flow.grid;
         let m = s.mesh;
         shear_rate(s, vel, &mut self.gamma);
+        if let Some(oop) = &self.flow.out_of_plane {
+            out_of_plane::shear_rate_squared(s, &oop.bcs, &state.v, &mut self.gamma_oop);
+            for (g, o) in self.gamma.iter_mut().zip(&self.gamma_oop) {
+                *g = (*g * *g + o).sqrt();
+            }
+        }
         for k in 0..m.nz() {
             for i in 0..m.nx() {
                 let p = m.index(i, k);
@@ -296,7 +336,7 @@ impl<'f, 'a> Projection<'f, 'a> {
                     self.flow.rheology.viscosity(&CellFlow {
                         position: (m.x.centre(i), m.z.centre(k)),
                         shear_rate: self.gamma[p],
-                        pressure: state.p[p],
+                        pressure: pressure[p],
                         phi: state.phi[p],
                     })
                 } else {
