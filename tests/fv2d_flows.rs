@@ -208,7 +208,9 @@ fn cavity_deviation(n: usize) -> (f64, f64) {
         &rheology,
     );
     let mut state = Fields::at_rest(&f.grid, 1.0);
+    let start = std::time::Instant::now();
     let info = steady(&f, &mut state, &params(1.0, 1e-8, 1000)).unwrap();
+    let per_cell_step = start.elapsed().as_secs_f64() * 1e6 / (info.steps * n * n) as f64;
     let s = &f.grid;
     // u on x = 0.5 (x-face n/2) at the cell-centre heights, with the walls' values.
     let mut u_line = vec![(0.0, 0.0)];
@@ -226,7 +228,7 @@ fn cavity_deviation(n: usize) -> (f64, f64) {
         .map(|&(x, v)| (interpolate(&v_line, x) - v).abs())
         .fold(0.0, f64::max);
     eprintln!(
-        "cavity {n}²: {} steps, residual {:.1e}, max |u − u_Ghia| {du:.4}, max |v − v_Ghia| {dv:.4}",
+        "cavity {n}²: {} steps, residual {:.1e}, max |u − u_Ghia| {du:.4}, max |v − v_Ghia| {dv:.4}, {per_cell_step:.1} µs per cell per step",
         info.steps, info.residual
     );
     (du, dv)
