@@ -77,6 +77,20 @@ impl KineticStack {
     fn phi_c(&self) -> f64 {
         self.radial.phi_limit()
     }
+
+    /// The packing limit φ_max (see [`Closure::phi_limit`]): the material's, else the
+    /// point where g0 diverges, else random close packing; never above a divergence
+    /// of the frictional pressure.
+    pub fn phi_max(&self) -> f64 {
+        let packing = self
+            .material
+            .phi_max
+            .or(self.radial.divergence())
+            .unwrap_or(super::RANDOM_CLOSE_PACKING);
+        self.frictional
+            .divergence()
+            .map_or(packing, |f| packing.min(f))
+    }
 }
 
 impl Closure for KineticStack {
@@ -96,7 +110,7 @@ impl Closure for KineticStack {
     }
 
     fn phi_limit(&self) -> f64 {
-        self.phi_c()
+        self.phi_max()
     }
 
     fn response(&self, s: &LocalState) -> Response {
@@ -130,7 +144,7 @@ impl Closure for KineticStack {
             }
         };
         match self.stress_ratio {
-            StressRatioModel::None => {}
+            StressRatioModel::None {} => {}
             StressRatioModel::Seed { eta_s, alpha2, i0 } => {
                 // Seed 000: δ = η(I)/η_KT,SS scales τ and Γ alike (δ1 = δ2).
                 let eta_kt = self.base_simple_shear(phi).1;
@@ -145,18 +159,15 @@ impl Closure for KineticStack {
                 psi_exponent,
                 ..
             } => {
-                // CS 2013: τ/p from the blend; K = (144/(5√π)) φ² ζ* (= (12/√π) φ G (1 − e²)
-                // at c* = 0), K′ the same with e_eff, H = φ p*, J_CS = (5√π/96) η*.
-                let k_of = |z: f64| 144.0 / (5.0 * PI.sqrt()) * phi * phi * z;
-                let (kk, kk_eff) = (k_of(k.zeta_star), k_of(diss.zeta_star));
+                // CS 2013: τ/p from the blend; β = φ ψ J_CS √(K/(K′H)) with K ∝ ζ*,
+                // K′ the same with e_eff, H = φ p*, J_CS = (5√π/96) η*. ψ √(K/K′) is
+                // taken in its closed form, which holds at e = 1 too; q is the ratio of
+                // GD99's cumulant factors (1 + 3c*/32) in ζ* (closures.md §2).
                 let h = phi * k.p_star;
                 let j_cs = 5.0 * PI.sqrt() / 96.0 * k.eta_star;
-                let psi = stress_ratio::cs_psi(e, mu, psi_exponent);
-                let beta = if kk_eff > 0.0 {
-                    phi * psi * j_cs * (kk / (kk_eff * h)).sqrt()
-                } else {
-                    0.0
-                };
+                let q = (1.0 + 3.0 * k.c_star / 32.0) / (1.0 + 3.0 * diss.c_star / 32.0);
+                let factor = stress_ratio::cs_psi_factor(e, c.e_dissipation, mu, psi_exponent, q);
+                let beta = phi * factor * j_cs / h.sqrt();
                 let i_hat = inertial(pressure) / phi;
                 if i_hat.is_finite() && s.shear_rate > 0.0 {
                     let ratio = stress_ratio::cs_stress_ratio(i_hat, beta, eta_s, alpha, i0);
@@ -225,14 +236,15 @@ mod tests {
                 mu: 0.3,
                 d: 1e-3,
                 rho_s: 2500.0,
+                phi_max: None,
             },
             radial,
             gd: GdOptions::default(),
             restitution: RestitutionModel::JenkinsZhang {
                 scope: Scope::Dissipation,
             },
-            stress_ratio: StressRatioModel::None,
-            dissipation_length: DissipationLength::None,
+            stress_ratio: StressRatioModel::None {},
+            dissipation_length: DissipationLength::None {},
             frictional,
         }
     }
@@ -242,7 +254,7 @@ mod tests {
         // ∂p/∂φ at fixed Θ feeds the pressure correction: check it against a central
         // difference (h = 1e-7; truncation and round-off both far below 1e-6 relative).
         let stacks = [
-            stack(RadialModel::CarnahanStarling, FrictionalModel::None),
+            stack(RadialModel::CarnahanStarling {}, FrictionalModel::None {}),
             stack(
                 RadialModel::ChialvoSundaresan {
                     alpha: 0.58,
@@ -280,7 +292,7 @@ mod tests {
     fn seed_delta_keeps_the_steady_temperature() {
         // δ1 = δ2 (seed 000): τ and Γ scale alike, so the energy balance γ̇τ = Γ has the
         // same root with and without the correction, while τ/p becomes η(I).
-        let mut k = stack(RadialModel::CarnahanStarling, FrictionalModel::None);
+        let mut k = stack(RadialModel::CarnahanStarling {}, FrictionalModel::None {});
         let base = crate::closures::simple_shear::at_phi(&k, 0.4, 1.0).unwrap();
         k.stress_ratio = StressRatioModel::Seed {
             eta_s: 0.3,
