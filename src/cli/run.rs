@@ -4,7 +4,7 @@
 use crate::cases::output::ProfileTable;
 use crate::cases::runner::{run_case, RunOptions, RunOutcome};
 use crate::io::paths;
-use crate::io::plot::{write_figure, Panel, Series};
+use crate::io::plot::{self, Figure, Panel, Series};
 use crate::provenance::Provenance;
 use clap::Args;
 use serde::Serialize;
@@ -218,9 +218,28 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<()> {
         panel("effective friction", "τ/p", |t| &t.mu_eff),
     ];
     if !done.is_empty() {
-        let title = format!("{}: profiles by closure", a.case.display());
+        // Closures that are not drawn are named on the figure, with the reason.
+        let notes = runs
+            .iter()
+            .filter(|r| r.status != "steady")
+            .map(|r| {
+                let name = r
+                    .closure
+                    .clone()
+                    .unwrap_or_else(|| r.closure_file.display().to_string());
+                let why = r.message.as_deref().unwrap_or("");
+                let short: String = why.chars().take(110).collect();
+                let cut = if short.len() < why.len() { "…" } else { "" };
+                format!("not drawn: {name} ({}): {short}{cut}", r.status)
+            })
+            .collect();
+        let figure = Figure {
+            title: format!("{}: profiles by closure", a.case.display()),
+            panels: panels.to_vec(),
+            notes,
+        };
         for ext in ["svg", "png"] {
-            write_figure(&a.out.join(format!("compare.{ext}")), &title, &panels)?;
+            plot::write(&a.out.join(format!("compare.{ext}")), &figure)?;
         }
     }
     eprintln!(
