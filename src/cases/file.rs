@@ -356,6 +356,11 @@ impl KeyRange {
     }
 }
 
+/// Smallest solids fraction of an incompressible rheology: μ(I) describes dense
+/// flow (φ ≈ 0.5–0.64); at φ → 0 the Bagnold velocity scale √(φ g) h^{3/2}/d and I
+/// overflow (φ = 1e-300 gave u = 9e296 m/s and I = inf, found by tests/fv_case_fuzz.rs).
+pub const RHEOLOGY_PHI_MIN: f64 = 0.01;
+
 const OPEN: bool = true;
 const SHUT: bool = false;
 const INF: f64 = f64::INFINITY;
@@ -378,7 +383,12 @@ pub const RANGES: &[KeyRange] = &[
         (1.0, SHUT),
         "",
     ),
-    KeyRange::new("chute.rheology_phi", (0.0, OPEN), (1.0, OPEN), ""),
+    KeyRange::new(
+        "chute.rheology_phi",
+        (RHEOLOGY_PHI_MIN, SHUT),
+        (1.0, OPEN),
+        "",
+    ),
     KeyRange::new("couette.gap", (0.0, OPEN), (INF, OPEN), ""),
     KeyRange::new("couette.wall_speed", (0.0, OPEN), (INF, OPEN), ""),
     KeyRange::new(
@@ -395,7 +405,12 @@ pub const RANGES: &[KeyRange] = &[
         (1.0, SHUT),
         "",
     ),
-    KeyRange::new("couette.rheology_phi", (0.0, OPEN), (1.0, OPEN), ""),
+    KeyRange::new(
+        "couette.rheology_phi",
+        (RHEOLOGY_PHI_MIN, SHUT),
+        (1.0, OPEN),
+        "",
+    ),
     KeyRange::new("grid.cells", (2.0, SHUT), (MAX_CELLS as f64, SHUT), ""),
     KeyRange::new(
         "grid.stretching",

@@ -61,6 +61,23 @@ impl ProfileTable {
         }
     }
 
+    /// The first non-finite value, as (column, row), if any.
+    pub fn first_non_finite(&self) -> Option<(&'static str, usize)> {
+        let columns: [(&'static str, &Vec<f64>); 8] = [
+            ("z", &self.z),
+            ("phi", &self.phi),
+            ("u", &self.u),
+            ("theta", &self.theta),
+            ("p", &self.p),
+            ("tau", &self.tau),
+            ("I", &self.inertial),
+            ("mu_eff", &self.mu_eff),
+        ];
+        columns
+            .iter()
+            .find_map(|(name, v)| v.iter().position(|x| !x.is_finite()).map(|i| (*name, i)))
+    }
+
     /// Write the CSV with `#` provenance lines first.
     pub fn write_csv(&self, path: &Path, header: &[String]) -> std::io::Result<()> {
         let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);

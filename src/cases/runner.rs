@@ -194,15 +194,30 @@ fn load_case_closure(
     case: &CaseFile,
     case_path: &Path,
     path: &Path,
+    from_case: bool,
     out: &Path,
 ) -> Result<(Box<dyn Closure>, PathBuf), InputError> {
+    // A closure file named by the case that cannot be read is the case's `closure` key at
+    // fault; one given on the command line (`compare --closure`) names itself.
+    let unreadable = |reason: std::io::Error| {
+        if from_case {
+            InputError::Range {
+                path: case_path.to_owned(),
+                key: "closure".to_owned(),
+                value: format!("{:?}", case.closure.display().to_string()),
+                allowed: format!("{}: cannot read: {reason}", path.display()),
+            }
+        } else {
+            InputError::Io {
+                path: path.to_owned(),
+                reason,
+            }
+        }
+    };
+    let text = std::fs::read_to_string(path).map_err(unreadable)?;
     if case.closure_overrides.is_empty() {
         return Ok((load_closure(path)?, path.to_owned()));
     }
-    let text = std::fs::read_to_string(path).map_err(|reason| InputError::Io {
-        path: path.to_owned(),
-        reason,
-    })?;
     let mut table: toml::Table = crate::input::parse_toml(path, &text)?;
     merge(&mut table, &case.closure_overrides);
     let effective = out.join("closure.toml");
@@ -256,7 +271,13 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
         .closure
         .clone()
         .unwrap_or_else(|| case.closure_path(case_path));
-    let (closure, closure_file) = load_case_closure(&case, case_path, &closure_path, &opts.out)?;
+    let (closure, closure_file) = load_case_closure(
+        &case,
+        case_path,
+        &closure_path,
+        opts.closure.is_none(),
+        &opts.out,
+    )?;
     let closure: &dyn Closure = closure.as_ref();
     let input = CaseInput {
         case: &case,
@@ -271,6 +292,23 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
         dt_initial: case.solver.dt_fraction * problem.time_scale(),
         ..SteadyParams::default()
     };
+    // The time scale (√(d/g), 1/γ̇) of extreme inputs under- or overflows f64.
+    if !(params.dt_initial.is_finite() && params.dt_initial > params.dt_min) {
+        let table = setup::for_case(&case).table();
+        return Err(InputError::Range {
+            path: case_path.to_owned(),
+            key: "solver.dt_fraction".to_owned(),
+            value: crate::cases::file::short(case.solver.dt_fraction),
+            allowed: format!(
+                "the first pseudo-time step dt_fraction × {} = {:e} s must be finite and above {:e} s: check the [{table}] scales (gravity, speeds) against the closure's d = {} m",
+                if table == "chute" { "√(d/g)" } else { "1/γ̇" },
+                params.dt_initial,
+                params.dt_min,
+                closure.material().d
+            ),
+        }
+        .into());
+    }
     let (start, previous) = match &opts.restart {
         None => (
             Resume {

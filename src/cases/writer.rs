@@ -193,6 +193,15 @@ impl RunWriter {
             return Err(e);
         }
         let Fields::Column(fields) = &s.fields;
+        // Never a non-finite number in an output: a state whose derived quantities overflow
+        // is an error of the case's scales.
+        if let Some((column, cell)) = fields.table.first_non_finite() {
+            anyhow::bail!(
+                "{}: the solution's {column} is not finite in cell {cell} of {} (the case's scales overflow f64: check gravity, mass_per_area, speeds and φ against the closure's units)",
+                input.case_path.display(),
+                fields.table.z.len()
+            );
+        }
         if self.series.last().map(|e| e.iteration) != Some(s.at.iteration) {
             self.push_snapshot(&s.fields, s.at.iteration)?;
         }
