@@ -1,5 +1,5 @@
 //! `granflow run CASE.toml [--set key=value ...] [--out DIR] [--restart FILE]` and
-//! `granflow compare CASE.toml --closure A --closure B ... --out DIR`.
+//! `granflow compare CASE.toml --closure A --closure B ... --out DIR` and `granflow case keys`.
 
 use crate::cases::output::ProfileTable;
 use crate::cases::runner::{run_case, RunOptions, RunOutcome};
@@ -20,7 +20,8 @@ pub struct RunArgs {
     /// Output folder (default: out/<case file name>).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Resume from a checkpoint (`checkpoint.json` of an earlier run of this case).
+    /// Resume from a checkpoint (`checkpoint.json` of an earlier run of this case); into the
+    /// checkpoint's own folder, residuals.csv and the snapshot series are continued.
     #[arg(long, value_name = "FILE")]
     pub restart: Option<PathBuf>,
 }
@@ -35,7 +36,8 @@ pub struct CompareArgs {
     /// Override a case-file key for every run.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// Output folder: one sub-folder per closure, plus compare.csv and compare.svg/.png.
+    /// Output folder: one sub-folder per closure, plus compare.csv, compare.json and
+    /// compare.svg/.png. The command fails when no closure reaches a steady state.
     #[arg(long)]
     pub out: PathBuf,
 }
