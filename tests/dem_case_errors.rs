@@ -132,3 +132,40 @@ fn a_missing_case_file_is_one_line_with_the_reason_once() {
     assert_eq!(msg.matches("os error").count(), 1, "{msg}");
     assert!(!msg.contains('\n'), "{msg}");
 }
+
+#[test]
+fn a_case_asking_for_unbounded_memory_or_steps_names_the_key_and_the_bound() {
+    // Issue 8: n = 5e9 aborted on allocation, dt = 5e-324 asked for 2^64 steps, and every
+    // sample is kept in memory and in each checkpoint.
+    let m = error_of("n = 100", "n = 5000000000", &[]);
+    assert!(
+        m.contains("particles.n") && m.contains("[2, 10000000]"),
+        "{m}"
+    );
+    let m = error_of("dt = 2.0e-4", "dt = 5e-324", &[]);
+    assert!(m.contains("run.dt") && m.contains("2^53"), "{m}");
+    // 1.0/2e-4 = 5000 steps: fine; 1e4 time units at sample_every = 1 keep 5e7 samples.
+    let m = error_of(
+        "duration = 1.0",
+        "duration = 1.0e4",
+        &["run.sample_every=1"],
+    );
+    assert!(
+        m.contains("run.sample_every") && m.contains("[50, ∞)"),
+        "{m}"
+    );
+}
+
+#[test]
+fn overflowing_derived_scales_name_the_key_the_user_set_and_never_print_nan() {
+    // contact.k_n = 1e308 made t_c = NaN, and the run.dt check printed "(0, NaN]".
+    let m = error_of("k_n = 2.0e5", "k_n = 1e308", &[]);
+    assert!(
+        m.contains("key `contact.k_n` = 1e308") && m.contains("allowed range"),
+        "{m}"
+    );
+    assert!(!m.contains("NaN"), "{m}");
+    let m = error_of("diameter = 1.0", "diameter = 1e308", &[]);
+    assert!(m.contains("key `particles.diameter` = 1e308"), "{m}");
+    assert!(!m.contains("inf") && !m.contains("NaN"), "{m}");
+}

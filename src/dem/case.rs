@@ -16,6 +16,16 @@ pub const MIN_STEPS_PER_COLLISION: f64 = 20.0;
 /// their inverses: √f64::MAX ≈ 1.3e154, so products of two of them, as the summary forms
 /// (ρ_s d^D γ̇², k_n d^{Δ−1}), stay finite.
 pub const MAX_MAGNITUDE: f64 = 1e150;
+/// Most particles in a case: at ≈ 1.5 kB each (measured at φ = 0.58, 2026-12-15: 577 MB for
+/// 4·10⁵), 10⁷ particles take ~15 GB; `particles.n = 5e9` aborted on allocation, and the
+/// neighbour list indexes particles with u32.
+pub const MAX_PARTICLES: usize = 10_000_000;
+/// Most steps in a run: step · dt is exact in f64 up to 2^53 steps (`run.dt = 5e-324` asked
+/// for 2^64 steps).
+pub const MAX_STEPS: f64 = 9_007_199_254_740_992.0;
+/// Most samples a run keeps: each is held in memory and written to every checkpoint
+/// (≈ 600 bytes of JSON: 10⁶ samples make checkpoints of 600 MB).
+pub const MAX_SAMPLES: f64 = 1e6;
 /// Random close packing bounds (3D spheres 0.74 is the FCC limit; 2D disks 0.9069 hexagonal).
 const PHI_MAX_3D: f64 = 0.74;
 const PHI_MAX_2D: f64 = 0.9069;
@@ -406,12 +416,12 @@ impl DemCase {
             ));
         }
         let p = &self.particles;
-        if p.n < 2 {
+        if !(2..=MAX_PARTICLES).contains(&p.n) {
             return Err(range_err(
                 path,
                 "particles.n",
                 p.n,
-                "allowed range is [2, ∞)",
+                format!("allowed range is [2, {MAX_PARTICLES}] (≈ 1.5 kB of memory per particle)"),
             ));
         }
         let phi_max = if self.dimension == 3 {
@@ -595,6 +605,30 @@ impl DemCase {
                 "run.sample_every",
                 0,
                 "allowed range is [1, ∞)",
+            ));
+        }
+        let steps = r.duration / r.dt;
+        if steps > MAX_STEPS {
+            return Err(range_err(
+                path,
+                "run.dt",
+                short(r.dt),
+                format!(
+                    "run.duration / run.dt is more than 2^53 = {MAX_STEPS:e} steps (give a larger dt or a shorter run.duration)"
+                ),
+            ));
+        }
+        let kept = steps / r.sample_every as f64;
+        if kept > MAX_SAMPLES {
+            return Err(range_err(
+                path,
+                "run.sample_every",
+                r.sample_every,
+                format!(
+                    "allowed range is [{}, ∞) for this run: it would keep {} samples (at most {MAX_SAMPLES:e}, each in memory and in every checkpoint)",
+                    (steps / MAX_SAMPLES).ceil(),
+                    short(kept.floor())
+                ),
             ));
         }
         let samples = ((r.duration - r.transient) / (r.sample_every as f64 * r.dt)).floor();

@@ -6,8 +6,9 @@
 //! Two overlaps are estimated, in diameters d of the small particles: the deepest overlap of
 //! a typical impact, from the approach speed v = √(2Θ) + |γ̇| d (rms normal relative speed of
 //! two particles of temperature Θ, plus the shear velocity across one diameter) through
-//! ½ m_eff v² = spring energy at the overlap; and the mean overlap of the contacts, from the
-//! elastic energy they store (the tangential springs included, so an upper bound).
+//! ½ m_eff v² = spring energy at the overlap; and the mean overlap of the contacts, in mean
+//! diameters, from the elastic energy they store (the tangential springs included, so an
+//! upper bound).
 
 use super::contact::NormalLaw;
 use super::measure::Sample;
@@ -23,8 +24,10 @@ pub struct Scales {
     pub normal: NormalLaw,
     /// Reduced mass of two small particles.
     pub m_eff: f64,
-    /// Small diameter.
+    /// Small diameter (the impacts of two small particles overlap the most for their size).
     pub d: f64,
+    /// Mean diameter (the scale of the mean contact overlap in a polydisperse packing).
+    pub d_mean: f64,
     pub n: usize,
     /// Σ particle volumes (areas), to turn the sampled per-volume energy into a total.
     pub solid_volume: f64,
@@ -41,7 +44,7 @@ pub enum Diverged {
     )]
     FastImpacts { theta: f64, overlap: f64 },
     #[error(
-        "the contacts' elastic energy means overlaps of ≈ {} d (limit {MAX_OVERLAP} d)",
+        "the contacts' elastic energy means overlaps of ≈ {} mean diameters (limit {MAX_OVERLAP})",
         readable(*overlap)
     )]
     DeepContacts { overlap: f64 },
@@ -82,7 +85,7 @@ pub fn check(s: &Sample, sc: &Scales) -> Result<(), Diverged> {
     let contacts = 0.5 * s.z * sc.n as f64;
     if contacts >= 1.0 && s.phi > 0.0 {
         let per_contact = s.elastic * (sc.solid_volume / s.phi) / contacts;
-        let mean = sc.normal.overlap_at_energy(per_contact) / sc.d;
+        let mean = sc.normal.overlap_at_energy(per_contact) / sc.d_mean;
         if mean > MAX_OVERLAP {
             return Err(Diverged::DeepContacts { overlap: mean });
         }
@@ -99,6 +102,7 @@ mod tests {
             normal: NormalLaw::Linear { k_n: 2e5 },
             m_eff: 0.5,
             d: 1.0,
+            d_mean: 1.0,
             n: 1000,
             solid_volume: 500.0,
         }

@@ -254,6 +254,7 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
         normal: case.contact_law().normal,
         m_eff: 0.5 * case.small_mass(),
         d: case.particles.diameter,
+        d_mean: case.mean_diameter(),
         n: cell.p.len(),
         solid_volume: cell.p.solid_volume(),
     };
