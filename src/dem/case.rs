@@ -6,7 +6,7 @@ use super::contact::{
     HistoryRotation, NormalDamping, NormalLaw,
 };
 use super::spin::particle_volume;
-use crate::input::{apply_overrides, check_range, from_table, read_toml, InputError};
+use crate::input::{apply_overrides, check_range, compact, from_table, read_toml, InputError};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -247,15 +247,6 @@ pub fn load_case(path: &Path, sets: &[String]) -> Result<DemCase, InputError> {
     Ok(case)
 }
 
-/// A number for an error line: as written when short, in exponent form when it would run to
-/// many digits (`1e308`, not 309 characters).
-fn short(x: f64) -> String {
-    [x.to_string(), format!("{x:e}")]
-        .into_iter()
-        .find(|s| s.len() <= 12)
-        .unwrap_or_else(|| format!("{x:.4e}"))
-}
-
 fn range_err(
     path: &Path,
     key: &str,
@@ -377,13 +368,13 @@ impl DemCase {
             return Err(range_err(
                 path,
                 "particles.diameter",
-                short(p.diameter),
+                compact(p.diameter),
                 format!(
                     "allowed range is [{}, {}] for particles.n = {} and particles.phi = {} (box volume within 1e±150)",
-                    short(root(1.0 / (MAX_MAGNITUDE * v1))),
-                    short(root(MAX_MAGNITUDE / v1)),
+                    compact(root(1.0 / (MAX_MAGNITUDE * v1))),
+                    compact(root(MAX_MAGNITUDE / v1)),
                     p.n,
-                    short(p.phi)
+                    compact(p.phi)
                 ),
             ));
         }
@@ -392,12 +383,12 @@ impl DemCase {
             return Err(range_err(
                 path,
                 "particles.density",
-                short(p.density),
+                compact(p.density),
                 format!(
                     "allowed range is [{}, {}] for particles.diameter = {} (particle mass within 1e±150)",
-                    short(1.0 / (MAX_MAGNITUDE * vp)),
-                    short(MAX_MAGNITUDE / vp),
-                    short(p.diameter)
+                    compact(1.0 / (MAX_MAGNITUDE * vp)),
+                    compact(MAX_MAGNITUDE / vp),
+                    compact(p.diameter)
                 ),
             ));
         }
@@ -460,10 +451,10 @@ impl DemCase {
             return Err(range_err(
                 path,
                 "contact.k_n",
-                short(c.k_n),
+                compact(c.k_n),
                 format!(
                     "allowed range is (0, {}] for these particles (k_n/m_eff ≤ 1e150)",
-                    short(k_max)
+                    compact(k_max)
                 ),
             ));
         }
@@ -566,7 +557,7 @@ impl DemCase {
             return Err(range_err(
                 path,
                 "contact.k_n",
-                short(c.k_n),
+                compact(c.k_n),
                 "gives no finite binary collision time with these particles and damping (lower k_n or the damping)",
             ));
         }
@@ -612,7 +603,7 @@ impl DemCase {
             return Err(range_err(
                 path,
                 "run.dt",
-                short(r.dt),
+                compact(r.dt),
                 format!(
                     "run.duration / run.dt is more than 2^53 = {MAX_STEPS:e} steps (give a larger dt or a shorter run.duration)"
                 ),
@@ -627,7 +618,7 @@ impl DemCase {
                 format!(
                     "allowed range is [{}, ∞) for this run: it would keep {} samples (at most {MAX_SAMPLES:e}, each in memory and in every checkpoint)",
                     (steps / MAX_SAMPLES).ceil(),
-                    short(kept.floor())
+                    compact(kept.floor())
                 ),
             ));
         }
