@@ -59,9 +59,20 @@ fn run(
 }
 
 #[test]
-fn an_interrupt_request_stops_after_the_step_with_a_checkpoint_that_restarts_bit_for_bit() {
-    interrupt::reset();
+fn an_interrupt_request_stops_packing_at_once_and_shearing_after_the_step_with_a_checkpoint_that_restarts_bit_for_bit(
+) {
     let dir = tempfile::tempdir().unwrap();
+    // Raised before the run: the packing stops at its first step, with nothing to restart
+    // from, and says so (one test, so that the process-wide flag is raised once at a time).
+    interrupt::request();
+    let e = run(&dir.path().join("packing"), None, None).expect_err("interrupted");
+    interrupt::reset();
+    let line = format!("{e:#}");
+    assert!(
+        line.contains("interrupted at packing step 1 of 600")
+            && line.contains("nothing to restart from"),
+        "{line}"
+    );
     let out = dir.path().join("interrupted");
     let ts = out.join("timeseries.csv");
     let watcher = {
