@@ -229,13 +229,14 @@ fn bench(a: BenchArgs) -> anyhow::Result<()> {
     // of four samples), however short the run.
     let total = a.warmup + a.steps;
     let every = (total / 8).clamp(1, 1000);
+    // The time step as the case (and the user's --set) give it; the case's own run length
+    // and sampling are replaced below, so they are not checked together with these.
+    let dt = load_case(&a.case, &a.set)?.run.dt;
     let mut sets = a.set.clone();
     sets.push("run.transient=0.0".into());
     sets.push(format!("run.sample_every={every}"));
     sets.push("output.vtk_every=0".into());
     sets.push("output.checkpoint_every=0".into());
-    let base = load_case(&a.case, &sets)?;
-    let dt = base.run.dt;
     sets.push(format!("run.duration={}", total as f64 * dt));
     sets.push(format!("run.blocks={}", (total / every / 4).max(2)));
     let case = load_case(&a.case, &sets)?;
