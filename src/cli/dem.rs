@@ -3,10 +3,10 @@
 use crate::dem::case::load_case;
 use crate::dem::run::{run_case, RunOptions};
 use crate::dem::timeseries::{binned_means, TimeSeries};
-use crate::io::plot::{write_figure, Panel, Series};
+use crate::io::plot::{write_figure, Panel, Series, Window};
 use anyhow::bail;
 use clap::{Args, Subcommand};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Debug, Subcommand)]
 pub enum DemCommand {
@@ -29,12 +29,14 @@ pub struct PlotArgs {
     /// Columns to plot, one panel each (comma-separated or repeated).
     #[arg(long, value_delimiter = ',', default_value = "theta,p,shear_stress")]
     pub quantity: Vec<String>,
-    /// Column on the horizontal axis.
-    #[arg(long, default_value = "strain")]
-    pub x: String,
-    /// Width of the blocks averaged, in units of the x column (0: every sample).
-    #[arg(long, default_value_t = 1.0)]
-    pub block: f64,
+    /// Column on the horizontal axis (default by the first run's shear mode: `strain`
+    /// for steady shear, `t` for oscillatory shear, whose strain runs back and forth).
+    #[arg(long)]
+    pub x: Option<String>,
+    /// Width of the blocks averaged, in units of the x column, 0 for every sample
+    /// (default: 1 in strain for steady shear, one period 2π/ω in t for oscillatory).
+    #[arg(long)]
+    pub block: Option<f64>,
     /// Legend labels, one per run in order (default: the run directory's or file's name).
     #[arg(long)]
     pub label: Vec<String>,
@@ -118,6 +120,49 @@ fn axis_label(column: &str) -> String {
     }
 }
 
+/// What `dem plot` reads of a run besides its time series: the case inputs recorded on
+/// the `# inputs:` line of timeseries.csv, and the averaging window of summary.json.
+struct RunRecord {
+    inputs: Option<serde_json::Value>,
+    summary: Option<serde_json::Value>,
+}
+
+impl RunRecord {
+    fn read(series: &Path) -> Self {
+        let inputs = std::fs::read_to_string(series).ok().and_then(|text| {
+            text.lines()
+                .take_while(|l| l.starts_with('#'))
+                .find_map(|l| l.strip_prefix("# inputs: "))
+                .and_then(|j| serde_json::from_str(j).ok())
+        });
+        let summary = series
+            .parent()
+            .map(|d| d.join("summary.json"))
+            .and_then(|p| std::fs::read_to_string(p).ok())
+            .and_then(|t| serde_json::from_str(&t).ok());
+        Self { inputs, summary }
+    }
+
+    /// The angular frequency ω of an oscillatory run.
+    fn omega(&self) -> Option<f64> {
+        let shear = self.inputs.as_ref()?.get("shear")?;
+        (shear.get("mode")?.as_str()? == "oscillatory")
+            .then(|| shear.get("omega")?.as_f64())
+            .flatten()
+    }
+
+    /// The averaging window of the summary along column `x` (`t` or `strain`).
+    fn window(&self, x: &str) -> Option<(f64, f64)> {
+        let key = match x {
+            "t" => "time_window",
+            "strain" => "strain_window",
+            _ => return None,
+        };
+        let w = self.summary.as_ref()?.get(key)?.as_array()?;
+        Some((w.first()?.as_f64()?, w.get(1)?.as_f64()?))
+    }
+}
+
 fn plot(a: PlotArgs) -> anyhow::Result<()> {
     if !a.label.is_empty() && a.label.len() != a.runs.len() {
         bail!(
@@ -126,35 +171,58 @@ fn plot(a: PlotArgs) -> anyhow::Result<()> {
             a.runs.len()
         );
     }
-    if !(a.block.is_finite() && a.block >= 0.0) {
-        bail!("--block: {} is not a width ≥ 0", a.block);
+    let series: Vec<TimeSeries> = a
+        .runs
+        .iter()
+        .map(|p| TimeSeries::read(p))
+        .collect::<Result<_, _>>()?;
+    let records: Vec<RunRecord> = series.iter().map(|ts| RunRecord::read(&ts.path)).collect();
+    // Defaults by the first run's shear mode: oscillatory strain is not monotonic, so
+    // blocks along it would mix cycles; one block per period along t averages whole cycles.
+    let omega = records.first().and_then(RunRecord::omega);
+    let x =
+        a.x.clone()
+            .unwrap_or_else(|| if omega.is_some() { "t" } else { "strain" }.to_owned());
+    let block = match (a.block, omega) {
+        (Some(b), _) => b,
+        (None, Some(w)) if x == "t" => std::f64::consts::TAU / w,
+        (None, _) => 1.0,
+    };
+    if !(block.is_finite() && block >= 0.0) {
+        bail!("--block: {block} is not a width ≥ 0");
     }
+    let window = records
+        .first()
+        .and_then(|r| r.window(&x))
+        .map(|(from, to)| Window {
+            label: "averaging window (summary.json)".into(),
+            from,
+            to,
+        });
     let mut panels: Vec<Panel> = a
         .quantity
         .iter()
         .map(|q| Panel {
             title: axis_label(q),
-            x_label: axis_label(&a.x),
+            x_label: axis_label(&x),
             y_label: axis_label(q),
-            series: vec![],
-            log_y: false,
+            window: window.clone(),
             ..Default::default()
         })
         .collect();
-    for (i, path) in a.runs.iter().enumerate() {
-        let ts = TimeSeries::read(path)?;
+    for (i, (path, ts)) in a.runs.iter().zip(&series).enumerate() {
         let label = a.label.get(i).cloned().unwrap_or_else(|| {
             path.file_name().map_or_else(
                 || path.display().to_string(),
                 |n| n.to_string_lossy().into(),
             )
         });
-        let x = ts.column(&a.x)?;
-        if x.is_empty() {
+        let xs = ts.column(&x)?;
+        if xs.is_empty() {
             bail!("{}: no samples below the header", ts.path.display());
         }
         for (panel, q) in panels.iter_mut().zip(&a.quantity) {
-            let (bx, by) = binned_means(x, ts.column(q)?, a.block);
+            let (bx, by) = binned_means(xs, ts.column(q)?, block);
             panel.series.push(Series {
                 label: label.clone(),
                 x: bx,
@@ -164,11 +232,15 @@ fn plot(a: PlotArgs) -> anyhow::Result<()> {
     }
     let title = if let Some(t) = a.title {
         t
-    } else if a.block > 0.0 {
+    } else if block > 0.0 {
+        let per = match omega {
+            Some(w) if x == "t" && a.block.is_none() => {
+                format!("one period (2π/ω = {:.4}) in t", std::f64::consts::TAU / w)
+            }
+            _ => format!("{block} in {x}"),
+        };
         format!(
-            "DEM shear cell, means over blocks of {} in {} — granflow {}",
-            a.block,
-            a.x,
+            "DEM shear cell, means over blocks of {per} — granflow {}",
             env!("CARGO_PKG_VERSION")
         )
     } else {
@@ -262,4 +334,41 @@ fn bench(a: BenchArgs) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod plot_tests {
+    use super::*;
+    use crate::io::paths;
+
+    #[test]
+    fn oscillatory_runs_default_to_time_and_per_cycle_blocks_with_the_window_marked() {
+        // A two-period record (ω = 1, period 2π) whose strain goes back and forth: the
+        // defaults must be x = t and blocks of one period, and the summary's window shaded.
+        let dir = tempfile::tempdir().unwrap();
+        let run = dir.path().join("run");
+        let mut csv = String::from(
+            "# granflow test\n# inputs: {\"shear\":{\"mode\":\"oscillatory\",\"amplitude\":0.02,\"omega\":1.0}}\nt,strain,theta,p,shear_stress\n",
+        );
+        for k in 0..200 {
+            let t = k as f64 * 0.0628;
+            csv += &format!("{t},{},{},1,{}\n", 0.02 * t.cos(), 1e-3, -0.1 * t.sin());
+        }
+        paths::write_file(&run.join("timeseries.csv"), csv).unwrap();
+        paths::write_file(&run.join("summary.json"), r#"{"time_window": [6.3, 12.5]}"#).unwrap();
+        let out = dir.path().join("figs/ts.svg");
+        plot(PlotArgs {
+            runs: vec![run],
+            quantity: vec!["p".into(), "shear_stress".into()],
+            x: None,
+            block: None,
+            label: vec![],
+            title: None,
+            out: out.clone(),
+        })
+        .unwrap();
+        let svg = std::fs::read_to_string(&out).unwrap();
+        assert!(svg.contains("one period (2π/ω = 6.2832) in t"), "title");
+        assert!(svg.contains("averaging window"), "window in the legend");
+    }
 }

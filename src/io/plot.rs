@@ -359,8 +359,10 @@ fn dash_segments(line: &[(i32, i32)], (dash, gap): (u32, u32)) -> Vec<Vec<(i32, 
     out
 }
 
-/// Axis tick text: short decimals, powers of ten as 1e4 rather than 10000.0.
-fn tick(v: f64) -> String {
+/// Axis tick text: short decimals, powers of ten as 1e4 rather than 10000.0; a tick
+/// within round-off of zero on an axis spanning `span` is 0 (not -1.11e-16).
+fn tick(v: f64, span: f64) -> String {
+    let v = if v.abs() < 1e-9 * span.abs() { 0.0 } else { v };
     let a = v.abs();
     if a != 0.0 && !(1e-3..1e4).contains(&a) {
         format!("{v:e}")
@@ -374,6 +376,35 @@ fn tick(v: f64) -> String {
             t.into()
         }
     }
+}
+
+/// Split a pixel polyline where it turns by more than 90°, dropping repeated points.
+/// A thick line's miter join at a near-reversal (a zig-zag series, a degenerate
+/// segment) spikes far out of the panel in plotters' bitmap backend; segments meeting
+/// at ≤ 90° have joins at most √2 line widths long.
+fn split_at_reversals(line: &[(i32, i32)]) -> Vec<Vec<(i32, i32)>> {
+    let mut points: Vec<(i32, i32)> = line.to_vec();
+    points.dedup();
+    let mut out = vec![];
+    let mut current: Vec<(i32, i32)> = vec![];
+    for (k, &p) in points.iter().enumerate() {
+        if current.len() >= 2 {
+            let (a, b) = (current[current.len() - 2], current[current.len() - 1]);
+            let turn =
+                (b.0 - a.0) as i64 * (p.0 - b.0) as i64 + (b.1 - a.1) as i64 * (p.1 - b.1) as i64;
+            if turn < 0 {
+                out.push(std::mem::replace(&mut current, vec![b]));
+            }
+        }
+        current.push(p);
+        if k + 1 == points.len() && current.len() >= 2 {
+            out.push(std::mem::take(&mut current));
+        }
+    }
+    if points.len() == 1 {
+        out.push(points);
+    }
+    out
 }
 
 fn finite_range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
@@ -508,8 +539,8 @@ fn draw_panel<DB: DrawingBackend>(
                 .x_desc(panel.x_label.as_str())
                 .y_desc(panel.y_label.as_str())
                 .label_style(("sans-serif", 14))
-                .x_label_formatter(&|v| tick(*v))
-                .y_label_formatter(&|v| tick(*v))
+                .x_label_formatter(&|v| tick(*v, x1 - x0))
+                .y_label_formatter(&|v| tick(*v, y1 - y0))
                 .draw()
                 .map_err(|e| e.to_string())?;
             if let Some(w) = &panel.window {
@@ -542,7 +573,10 @@ fn draw_panel<DB: DrawingBackend>(
                             (px - ox, py - oy)
                         })
                         .collect();
-                    for seg in dash_segments(&pixels, dash) {
+                    for seg in dash_segments(&pixels, dash)
+                        .iter()
+                        .flat_map(|s| split_at_reversals(s))
+                    {
                         plot_area
                             .draw(&PathElement::new(seg, color.stroke_width(2)))
                             .map_err(|e| e.to_string())?;
@@ -683,6 +717,26 @@ mod tests {
         for p in pieces.iter().flatten() {
             assert!((0.0..=1.0).contains(&p.0) && (0.0..=1.0).contains(&p.1));
         }
+    }
+
+    #[test]
+    fn zig_zags_are_split_at_reversals_and_ticks_near_zero_read_zero() {
+        // The oscillatory-shear strain axis runs back and forth: every reversal starts
+        // a new piece, so no miter join can spike out of the panel (issue 9 item 9).
+        let pieces = split_at_reversals(&[(0, 0), (100, 10), (0, 20), (0, 20), (100, 30)]);
+        assert_eq!(
+            pieces,
+            vec![
+                vec![(0, 0), (100, 10)],
+                vec![(100, 10), (0, 20)],
+                vec![(0, 20), (100, 30)]
+            ]
+        );
+        // A bend of less than 90° stays one piece.
+        assert_eq!(split_at_reversals(&[(0, 0), (10, 0), (20, 5)]).len(), 1);
+        assert_eq!(tick(-1.1102230246251565e-16, 1.0), "0");
+        assert_eq!(tick(1e6, 1e6), "1e6");
+        assert_eq!(tick(0.30000000000000004, 1.0), "0.3");
     }
 
     #[test]
