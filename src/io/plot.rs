@@ -539,6 +539,10 @@ fn draw_panel<DB: DrawingBackend>(
                 .x_desc(panel.x_label.as_str())
                 .y_desc(panel.y_label.as_str())
                 .label_style(("sans-serif", 14))
+                // Few labels: a log axis spanning less than two decades otherwise labels
+                // every tick between them, and they run into each other.
+                .x_labels(6)
+                .y_labels(8)
                 .x_label_formatter(&|v| tick(*v, x1 - x0))
                 .y_label_formatter(&|v| tick(*v, y1 - y0))
                 .draw()
