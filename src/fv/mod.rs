@@ -1,7 +1,7 @@
 //! The finite-volume solver (spec: shared/spec/continuum.md).
 //!
 //! - [`mesh`]: structured staggered grid, planar or axisymmetric, with a cell mask.
-//! - [`fields`]: φ, u, Θ, p and the derived τ, I, μ_eff.
+//! - [`fields`]: the 2D state (face velocities, p, φ) and the shear rate √(2 S:S).
 //! - [`boundary`]: side conditions, walls (no-slip, free-slip, Johnson–Jackson), free surface.
 //! - [`discretise`]: conservative two-point diffusion, upwind/TVD convection, implicit time terms.
 //! - [`linear`]: sparse LU through faer.
@@ -10,6 +10,16 @@
 //!   ([`column::solver`]: pseudo-time Newton with a coloured finite-difference Jacobian).
 //!   It is the 1D reference solver; the 2D solver lives beside it, sharing the mesh, the
 //!   scalar assembler and the closures, not the column's state layout.
+//!
+//! The 2D solver (incompressible mode) beside the column, sharing the mesh and
+//! the convection kernels:
+//! - [`staggered`]: the MAC velocity unknowns, their kinds and control volumes.
+//! - [`momentum`]: both momentum components with variable viscosity, the full
+//!   deviatoric stress and the hoop stress; side and mask walls.
+//! - [`out_of_plane`]: the out-of-plane velocity (downslope flow of a chute cross-section).
+//! - [`pressure`]: the Poisson equation of the projection, factored once.
+//! - [`transient`]: rotational pressure-correction stepping (backward Euler, BDF2)
+//!   and the steady solve by pseudo-time.
 
 pub mod boundary;
 pub mod column;
@@ -17,3 +27,8 @@ pub mod discretise;
 pub mod fields;
 pub mod linear;
 pub mod mesh;
+pub mod momentum;
+pub mod out_of_plane;
+pub mod pressure;
+pub mod staggered;
+pub mod transient;
