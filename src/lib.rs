@@ -7,8 +7,11 @@
 //!   homogeneous steady simple-shear solver.
 //! - [`dem`]: the embedded DEM shear cell (Lees–Edwards, spring-dashpot contacts).
 //! - [`fv`]: the finite-volume solver for mass, momentum and granular temperature.
+//! - [`sweep`], [`calibrate`]: grids of DEM runs (parallel, resumable) and the fit of
+//!   the closures to them.
 //! - [`cli`]: the command-line front end used by the `granflow` binary.
 
+pub mod calibrate;
 pub mod cases;
 pub mod cli;
 pub mod closures;
@@ -18,3 +21,4 @@ pub mod input;
 pub mod interrupt;
 pub mod io;
 pub mod provenance;
+pub mod sweep;

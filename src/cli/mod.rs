@@ -1,6 +1,7 @@
 //! The command-line front end: argument structs (clap) and the functions the
 //! binary calls. Each subcommand family lives in its own file.
 
+pub mod calibrate;
 pub mod closure;
 pub mod dem;
 pub mod run;
@@ -23,6 +24,9 @@ pub enum Command {
     /// The embedded DEM shear cell.
     #[command(subcommand)]
     Dem(dem::DemCommand),
+    /// Calibrate closures against the DEM: sweeps of DEM runs, the fit, the report.
+    #[command(subcommand)]
+    Calibrate(calibrate::CalibrateCommand),
     /// Run a continuum case file.
     Run(run::RunArgs),
     /// Run one case with several closures and draw the profiles together.
@@ -34,6 +38,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Closure(c) => closure::run(c),
         Command::Dem(c) => dem::run(c),
+        Command::Calibrate(c) => calibrate::run(c),
         Command::Run(a) => run::run(a),
         Command::Compare(a) => run::compare(a),
     }

@@ -14,6 +14,7 @@
 //! Everything the solvers call goes through the [`Closure`] trait; the
 //! homogeneous steady simple-shear solver is in [`simple_shear`].
 
+pub mod calibrated;
 pub mod dissipation_length;
 pub mod frictional;
 pub mod garzo_dufty;

@@ -2,6 +2,7 @@
 //! its validation (every error names the file, the key and the allowed range)
 //! and the construction of the [`Closure`] it describes.
 
+use super::calibrated::CalibratedSpec;
 use super::dissipation_length::DissipationLength;
 use super::frictional::FrictionalModel;
 use super::garzo_dufty::GdOptions;
@@ -24,6 +25,9 @@ pub enum ClosureSpec {
     KineticTheory(KineticSpec),
     /// `kind = "mu-i"`: the μ(I) rheology.
     MuI(MuISpec),
+    /// `kind = "calibrated"`: a seed-000 stack with parameters tabulated in (e, μ)
+    /// (`granflow calibrate fit`, [`super::calibrated`]).
+    Calibrated(CalibratedSpec),
 }
 
 /// A kinetic-theory stack. Omitted families default to "none"/"constant";
@@ -122,12 +126,15 @@ impl ClosureFile {
             Some(toml::Value::String(k)) if k == "mu-i" => {
                 ClosureSpec::MuI(from_table(path, table)?)
             }
+            Some(toml::Value::String(k)) if k == "calibrated" => {
+                ClosureSpec::Calibrated(from_table(path, table)?)
+            }
             other => {
                 return Err(InputError::Range {
                     path: path.to_owned(),
                     key: "kind".into(),
                     value: other.map_or_else(|| "(missing)".to_owned(), |v| v.to_string()),
-                    allowed: "expected \"kinetic-theory\" or \"mu-i\"".into(),
+                    allowed: "expected \"kinetic-theory\", \"mu-i\" or \"calibrated\"".into(),
                 })
             }
         };
@@ -149,6 +156,14 @@ impl ClosureFile {
                 }
                 if let Some(mu) = mu {
                     k.material.mu = mu;
+                }
+            }
+            ClosureSpec::Calibrated(c) => {
+                if let Some(e) = e {
+                    c.material.e = e;
+                }
+                if let Some(mu) = mu {
+                    c.material.mu = mu;
                 }
             }
             ClosureSpec::MuI(_) => {
@@ -173,6 +188,7 @@ impl ClosureFile {
         match &self.spec {
             ClosureSpec::KineticTheory(k) => &k.name,
             ClosureSpec::MuI(m) => &m.name,
+            ClosureSpec::Calibrated(c) => &c.name,
         }
     }
 
@@ -182,6 +198,7 @@ impl ClosureFile {
         let positive = |key: &str, v: f64| check_range(p, key, v, 0.0, true, inf, true);
         let nonneg = |key: &str, v: f64| check_range(p, key, v, 0.0, false, inf, true);
         match &self.spec {
+            ClosureSpec::Calibrated(c) => c.validate(p)?,
             ClosureSpec::KineticTheory(k) => {
                 check_range(p, "material.e", k.material.e, 0.0, true, 1.0, false)?;
                 nonneg("material.mu", k.material.mu)?;
@@ -289,6 +306,7 @@ impl ClosureFile {
     pub fn build(&self) -> Box<dyn Closure> {
         match &self.spec {
             ClosureSpec::KineticTheory(k) => Box::new(k.stack()),
+            ClosureSpec::Calibrated(c) => Box::new(c.resolve().stack()),
             ClosureSpec::MuI(m) => Box::new(MuI::new(
                 m.name.clone(),
                 // e = 1, μ = 0 are placeholders that μ(I) never reads.

@@ -40,7 +40,7 @@ const HEIGHT: u32 = 460;
 
 /// plotters measures text with a registered font; DejaVu Sans is compiled in so
 /// figures look the same on every machine, fonts installed or not.
-fn register_fonts() {
+pub fn register_fonts() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The bytes are a valid TrueType font (the dejavu crate ships them); a
