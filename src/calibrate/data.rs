@@ -88,8 +88,9 @@ impl DemMeasurement {
         // taken as independent: p and Θ fluctuate together, so this overstates the error.
         let coll = if s.dimension == 3 { 2.0 } else { 1.0 };
         let x = s.p_star / (s.phi * s.theta_star);
-        let sx = x * ((s.p_star_err / s.p_star).powi(2) + (s.theta_star_err / s.theta_star).powi(2))
-            .sqrt();
+        let sx = x
+            * ((s.p_star_err / s.p_star).powi(2) + (s.theta_star_err / s.theta_star).powi(2))
+                .sqrt();
         let g0_err = sx / (coll * (1.0 + s.restitution_effective) * s.phi);
         Ok(Self {
             phi: est(s.phi, s.phi_err),
@@ -230,7 +231,14 @@ pub fn parse_csv(path: &Path, text: &str) -> Result<Vec<DemMeasurement>, DataErr
             f[k].parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| fmt(format!("line {}, column `{}`: `{}` is not a finite number", i + 1, COLUMNS[k], f[k])))
+                .ok_or_else(|| {
+                    fmt(format!(
+                        "line {}, column `{}`: `{}` is not a finite number",
+                        i + 1,
+                        COLUMNS[k],
+                        f[k]
+                    ))
+                })
         };
         let pair = |k: usize| -> Result<Estimate, DataError> { Ok(est(num(k)?, num(k + 1)?)) };
         out.push(DemMeasurement {
@@ -269,5 +277,8 @@ pub fn read_csv(path: &Path) -> Result<(Vec<DemMeasurement>, String), DataError>
 /// Hex SHA-256 of `bytes`.
 pub fn sha256_hex(bytes: &[u8]) -> String {
     use sha2::{Digest, Sha256};
-    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }

@@ -189,17 +189,75 @@ pub fn load_form(path: &Path) -> Result<FitForm, InputError> {
         });
     }
     let inf = f64::INFINITY;
-    check_range(path, "restitution.dilute_phi_max", f.restitution.dilute_phi_max, 0.0, true, 1.0, true)?;
+    check_range(
+        path,
+        "restitution.dilute_phi_max",
+        f.restitution.dilute_phi_max,
+        0.0,
+        true,
+        1.0,
+        true,
+    )?;
     check_range(path, "restitution.a", f.restitution.a, 0.0, true, inf, true)?;
     check_range(path, "restitution.b", f.restitution.b, 0.0, true, inf, true)?;
-    check_range(path, "radial.n", f.radial.n, N_DOMAIN.0, true, N_DOMAIN.1, true)?;
+    check_range(
+        path, "radial.n", f.radial.n, N_DOMAIN.0, true, N_DOMAIN.1, true,
+    )?;
     check_range(path, "radial.alpha", f.radial.alpha, 0.0, true, inf, true)?;
-    check_range(path, "radial.linearise_width", f.radial.linearise_width, 0.0, true, 0.1, true)?;
-    check_range(path, "radial.phi_min", f.radial.phi_min, 0.0, false, 1.0, true)?;
-    check_range(path, "stress_ratio.eta_s", f.stress_ratio.eta_s, 0.0, true, inf, true)?;
-    check_range(path, "stress_ratio.alpha2", f.stress_ratio.alpha2, 0.0, true, inf, true)?;
-    check_range(path, "stress_ratio.i0", f.stress_ratio.i0, 0.0, true, inf, true)?;
-    check_range(path, "stress_ratio.phi_min", f.stress_ratio.phi_min, 0.0, false, 1.0, true)?;
+    check_range(
+        path,
+        "radial.linearise_width",
+        f.radial.linearise_width,
+        0.0,
+        true,
+        0.1,
+        true,
+    )?;
+    check_range(
+        path,
+        "radial.phi_min",
+        f.radial.phi_min,
+        0.0,
+        false,
+        1.0,
+        true,
+    )?;
+    check_range(
+        path,
+        "stress_ratio.eta_s",
+        f.stress_ratio.eta_s,
+        0.0,
+        true,
+        inf,
+        true,
+    )?;
+    check_range(
+        path,
+        "stress_ratio.alpha2",
+        f.stress_ratio.alpha2,
+        0.0,
+        true,
+        inf,
+        true,
+    )?;
+    check_range(
+        path,
+        "stress_ratio.i0",
+        f.stress_ratio.i0,
+        0.0,
+        true,
+        inf,
+        true,
+    )?;
+    check_range(
+        path,
+        "stress_ratio.phi_min",
+        f.stress_ratio.phi_min,
+        0.0,
+        false,
+        1.0,
+        true,
+    )?;
     Ok(f)
 }
 
@@ -270,7 +328,9 @@ pub fn calibrate(
         .cloned()
         .partition(left);
     if used.is_empty() {
-        return Err(CalibrationError::Data(format!("{dataset}: no data points to fit")));
+        return Err(CalibrationError::Data(format!(
+            "{dataset}: no data points to fit"
+        )));
     }
     let es = distinct(used.iter().map(|m| m.e));
     let mus = distinct(used.iter().map(|m| m.mu));
@@ -316,7 +376,11 @@ pub fn calibrate(
         domains.push(Domain::Between(N_DOMAIN.0, N_DOMAIN.1));
     }
     let unpack_g0 = |p: &[f64]| {
-        let n = if form.radial.fit_n { p[nm + ne * nm] } else { form.radial.n };
+        let n = if form.radial.fit_n {
+            p[nm + ne * nm]
+        } else {
+            form.radial.n
+        };
         (p[..nm].to_vec(), p[nm..nm + ne * nm].to_vec(), n)
     };
     let g0_res = |p: &[f64]| -> Vec<f64> {
@@ -459,10 +523,7 @@ pub fn calibrate(
             d: 1.0,
             rho_s: 1.0,
         },
-        grid: Grid {
-            e: es,
-            mu: mus,
-        },
+        grid: Grid { e: es, mu: mus },
         radial: CalibratedRadial {
             phi_c,
             alpha,

@@ -214,7 +214,11 @@ mod tests {
         // must reproduce; the slope's error is σ/√Σ(x − x̄)² = 0.1/√10 (χ²/dof < 1: unscaled).
         let xs = [1.0, 2.0, 3.0, 4.0, 5.0];
         let noise = [0.05, -0.05, 0.05, -0.05, 0.05];
-        let ys: Vec<f64> = xs.iter().zip(noise).map(|(x, n)| 2.0 + 3.0 * x + n).collect();
+        let ys: Vec<f64> = xs
+            .iter()
+            .zip(noise)
+            .map(|(x, n)| 2.0 + 3.0 * x + n)
+            .collect();
         let f = |p: &[f64]| -> Vec<f64> {
             xs.iter()
                 .zip(&ys)

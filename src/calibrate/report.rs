@@ -110,11 +110,15 @@ fn rel(model: Option<f64>, dem: f64) -> Option<f64> {
 /// Relative errors (calibrated, GD99) of Θ*, p*, τ/p at a point.
 pub fn relative_errors(r: &PointReport) -> [(Option<f64>, Option<f64>); 3] {
     let d = &r.dem;
-    let pick = |p: Option<Prediction>, k: usize| {
-        p.map(|p| [p.theta_star, p.p_star, p.stress_ratio][k])
-    };
+    let pick =
+        |p: Option<Prediction>, k: usize| p.map(|p| [p.theta_star, p.p_star, p.stress_ratio][k]);
     let dem = [d.theta_star.mean, d.p_star.mean, d.stress_ratio.mean];
-    [0, 1, 2].map(|k| (rel(pick(r.calibrated, k), dem[k]), rel(pick(r.gd99, k), dem[k])))
+    [0, 1, 2].map(|k| {
+        (
+            rel(pick(r.calibrated, k), dem[k]),
+            rel(pick(r.gd99, k), dem[k]),
+        )
+    })
 }
 
 fn pct(x: Option<f64>) -> String {
@@ -137,7 +141,11 @@ fn worst(rows: &[&PointReport]) -> [(f64, f64); 3] {
 /// within the criterion range φ ≤ φ_c(μ) − 0.02.
 pub fn markdown(reports: &[PointReport], closure: &str, dataset: &str) -> String {
     let mut o = String::new();
-    let _ = writeln!(o, "# Calibration report\n\nclosure: `{closure}`; dataset: `{dataset}`; {}.\n", crate::provenance::Provenance::now().program);
+    let _ = writeln!(
+        o,
+        "# Calibration report\n\nclosure: `{closure}`; dataset: `{dataset}`; {}.\n",
+        crate::provenance::Provenance::now().program
+    );
     let _ = writeln!(o, "Relative errors (model − DEM)/DEM in %, calibrated closure | GD99. `*`: left out of the fit; `†`: φ > φ_c(μ) − 0.02 (outside the criterion range); `!`: not steady.\n");
     let _ = writeln!(o, "| e | μ | φ | Θ* DEM | Θ* cal | Θ* GD99 | p* DEM | p* cal | p* GD99 | τ/p DEM | τ/p cal | τ/p GD99 |");
     let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|---|---|");
@@ -152,14 +160,20 @@ pub fn markdown(reports: &[PointReport], closure: &str, dataset: &str) -> String
         );
         let _ = writeln!(
             o,
-            "| {} | {} | {}{mark} | {:.4} ± {:.4} | {} | {} | {:.4} ± {:.4} | {} | {} | {:.4} ± {:.4} | {} | {} |",
+            "| {} | {} | {:.4}{mark} | {:.4} ± {:.4} | {} | {} | {:.4} ± {:.4} | {} | {} | {:.4} ± {:.4} | {} | {} |",
             d.e, d.mu, d.phi.mean, d.theta_star.mean, d.theta_star.err, pct(t.0), pct(t.1),
             d.p_star.mean, d.p_star.err, pct(p.0), pct(p.1),
             d.stress_ratio.mean, d.stress_ratio.err, pct(s.0), pct(s.1)
         );
     }
-    let _ = writeln!(o, "\nLargest |relative error| in % over φ ≤ φ_c(μ) − 0.02 (calibrated | GD99):\n");
-    let _ = writeln!(o, "| e | μ | points | Θ* | p* | τ/p |\n|---|---|---|---|---|---|");
+    let _ = writeln!(
+        o,
+        "\nLargest |relative error| in % over φ ≤ φ_c(μ) − 0.02 (calibrated | GD99):\n"
+    );
+    let _ = writeln!(
+        o,
+        "| e | μ | points | Θ* | p* | τ/p |\n|---|---|---|---|---|---|"
+    );
     let mut groups: Vec<(f64, f64)> = reports.iter().map(|r| (r.dem.e, r.dem.mu)).collect();
     groups.dedup();
     let line = |rows: &[&PointReport]| {
@@ -214,7 +228,7 @@ const PANELS: [PanelSpec; 4] = [
         x_label: "φ",
         log_x: false,
         log_y: true,
-        legend: SeriesLabelPosition::UpperCenter,
+        legend: SeriesLabelPosition::UpperMiddle,
         dem: |m| (m.phi.mean, m.p_star.mean, m.p_star.err),
         model: |phi, p| (phi, p.p_star),
     },
@@ -233,7 +247,13 @@ const PANELS: [PanelSpec; 4] = [
         log_x: true,
         log_y: false,
         legend: SeriesLabelPosition::LowerRight,
-        dem: |m| (m.inertial_number.mean, m.stress_ratio.mean, m.stress_ratio.err),
+        dem: |m| {
+            (
+                m.inertial_number.mean,
+                m.stress_ratio.mean,
+                m.stress_ratio.err,
+            )
+        },
         model: |_, p| (p.inertial_number, p.stress_ratio),
     },
 ];
@@ -286,11 +306,13 @@ pub fn write_figure(
     let result = match path.extension().and_then(|x| x.to_str()) {
         Some("svg") => {
             let root = SVGBackend::new(path, size).into_drawing_area();
-            draw(&root, &title, &rows, &mus, &curves).and_then(|_| root.present().map_err(|e| e.to_string()))
+            draw(&root, &title, &rows, &mus, &curves)
+                .and_then(|_| root.present().map_err(|e| e.to_string()))
         }
         Some("png") => {
             let root = BitMapBackend::new(path, size).into_drawing_area();
-            draw(&root, &title, &rows, &mus, &curves).and_then(|_| root.present().map_err(|e| e.to_string()))
+            draw(&root, &title, &rows, &mus, &curves)
+                .and_then(|_| root.present().map_err(|e| e.to_string()))
         }
         _ => Err("unsupported figure format (use .svg or .png)".into()),
     };
@@ -337,21 +359,37 @@ fn draw_panel<DB: DrawingBackend>(
 ) -> Result<(), String> {
     let dem: Vec<(usize, (f64, f64, f64))> = rows
         .iter()
-        .map(|r| (mus.iter().position(|&m| m == r.dem.mu).unwrap_or(0), (panel.dem)(&r.dem)))
+        .map(|r| {
+            (
+                mus.iter().position(|&m| m == r.dem.mu).unwrap_or(0),
+                (panel.dem)(&r.dem),
+            )
+        })
         .filter(|(_, (x, y, _))| x.is_finite() && y.is_finite() && (!panel.log_y || *y > 0.0))
         .collect();
     let lines: Vec<Vec<(f64, f64)>> = curves
         .iter()
-        .map(|c| c.points.iter().map(|(phi, p)| (panel.model)(*phi, p)).collect())
+        .map(|c| {
+            c.points
+                .iter()
+                .map(|(phi, p)| (panel.model)(*phi, p))
+                .collect()
+        })
         .collect();
     // Axes span the DEM points (curves are clipped to them, with a margin), so that a
     // diverging closure does not flatten the data.
     let fold = |it: &mut dyn Iterator<Item = f64>| {
-        it.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)))
+        it.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        })
     };
     let (x0, x1) = fold(&mut dem.iter().map(|d| d.1 .0));
     let (y0, y1) = fold(&mut dem.iter().flat_map(|d| [d.1 .1 - d.1 .2, d.1 .1 + d.1 .2]));
-    let y0 = if panel.log_y { y0.max(dem.iter().map(|d| d.1 .1).fold(f64::INFINITY, f64::min) / 2.0) } else { y0 };
+    let y0 = if panel.log_y {
+        y0.max(dem.iter().map(|d| d.1 .1).fold(f64::INFINITY, f64::min) / 2.0)
+    } else {
+        y0
+    };
     if !(x0.is_finite() && y0.is_finite()) {
         return Ok(());
     }
@@ -373,9 +411,8 @@ fn draw_panel<DB: DrawingBackend>(
                 .label_style(("sans-serif", 14))
                 .draw()
                 .map_err(|e| e.to_string())?;
-            let inside = |&(x, y): &(f64, f64)| {
-                x >= x0 && x <= x1 && y >= y0 && y <= y1 && y.is_finite()
-            };
+            let inside =
+                |&(x, y): &(f64, f64)| x >= x0 && x <= x1 && y >= y0 && y <= y1 && y.is_finite();
             for (c, pts) in curves.iter().zip(&lines) {
                 let col = colour(c.colour);
                 let pts: Vec<(f64, f64)> = pts.iter().copied().filter(inside).collect();
@@ -385,20 +422,31 @@ fn draw_panel<DB: DrawingBackend>(
                         .draw_series(LineSeries::new(pts, col.stroke_width(2)))
                         .map_err(|e| e.to_string())?
                         .label(label)
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(2)));
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(2))
+                        });
                 } else {
                     chart
                         .draw_series(DashedLineSeries::new(pts, 6, 4, col.stroke_width(2)))
                         .map_err(|e| e.to_string())?
                         .label(label)
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(1)));
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(1))
+                        });
                 }
             }
             for &(j, (x, y, err)) in &dem {
                 let col = colour(Some(j));
-                let lo = if panel.log_y { (y - err).max(y0) } else { y - err };
+                let lo = if panel.log_y {
+                    (y - err).max(y0)
+                } else {
+                    y - err
+                };
                 chart
-                    .draw_series([PathElement::new(vec![(x, lo), (x, y + err)], col.stroke_width(1))])
+                    .draw_series([PathElement::new(
+                        vec![(x, lo), (x, y + err)],
+                        col.stroke_width(1),
+                    )])
                     .map_err(|e| e.to_string())?;
                 chart
                     .draw_series([Circle::new((x, y), 3, col.filled())])
@@ -415,10 +463,18 @@ fn draw_panel<DB: DrawingBackend>(
         }};
     }
     match (panel.log_x, panel.log_y) {
-        (false, false) => body!(builder.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| e.to_string())?),
-        (false, true) => body!(builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(|e| e.to_string())?),
-        (true, false) => body!(builder.build_cartesian_2d((x0..x1).log_scale(), y0..y1).map_err(|e| e.to_string())?),
-        (true, true) => body!(builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale()).map_err(|e| e.to_string())?),
+        (false, false) => body!(builder
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| e.to_string())?),
+        (false, true) => body!(builder
+            .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+            .map_err(|e| e.to_string())?),
+        (true, false) => body!(builder
+            .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
+            .map_err(|e| e.to_string())?),
+        (true, true) => body!(builder
+            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .map_err(|e| e.to_string())?),
     }
     Ok(())
 }

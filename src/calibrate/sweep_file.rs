@@ -80,7 +80,12 @@ pub fn load_sweep(path: &Path) -> Result<Sweep, InputError> {
         return Err(range(path, "e".into(), "[]", empty));
     }
     if file.block.is_empty() {
-        return Err(range(path, "block".into(), "[]", "give at least one [[block]] of mu and phi values"));
+        return Err(range(
+            path,
+            "block".into(),
+            "[]",
+            "give at least one [[block]] of mu and phi values",
+        ));
     }
     for (b, blk) in file.block.iter().enumerate() {
         if blk.mu.is_empty() {
@@ -119,7 +124,15 @@ pub fn load_sweep(path: &Path) -> Result<Sweep, InputError> {
         file.k_star.iter().copied().map(Some).collect()
     };
     for (j, &k) in file.k_star.iter().enumerate() {
-        crate::input::check_range(path, &format!("k_star[{j}]"), k, 0.0, true, f64::INFINITY, true)?;
+        crate::input::check_range(
+            path,
+            &format!("k_star[{j}]"),
+            k,
+            0.0,
+            true,
+            f64::INFINITY,
+            true,
+        )?;
     }
     let mut points = Vec::new();
     for (b, blk) in file.block.iter().enumerate() {
@@ -143,9 +156,8 @@ pub fn load_sweep(path: &Path) -> Result<Sweep, InputError> {
                                 over.push(format!("run.dt={dt:e}"));
                                 label += &format!(" k*={k:e}");
                             }
-                            let point = SweepPoint::new(&base, path, label, over).map_err(
-                                |err| rename_key(err, b),
-                            )?;
+                            let point = SweepPoint::new(&base, path, label, over)
+                                .map_err(|err| rename_key(err, b))?;
                             points.push(point);
                         }
                     }

@@ -3,12 +3,13 @@
 use crate::calibrate::data::{read_csv, sha256_hex, sort, to_csv, DemMeasurement};
 use crate::calibrate::fit::{calibrate, load_form};
 use crate::calibrate::report::{evaluate, markdown, write_figure, PointReport};
-use crate::calibrate::sweep_file::{load_sweep, HARD_PARTICLE_K_STAR};
+use crate::calibrate::sweep_file::{load_sweep, Sweep, HARD_PARTICLE_K_STAR};
 use crate::closures::calibrated::CalibratedSpec;
 use crate::closures::spec::{ClosureFile, ClosureSpec};
 use crate::interrupt::Interrupted;
 use crate::io::paths::write_file;
-use crate::sweep::{run_sweep, SweepOptions};
+use crate::sweep::runner::run_dir;
+use crate::sweep::{run_sweep, RunRecord, SweepOptions, SweepOutcome, SweepPoint};
 use anyhow::bail;
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
@@ -112,47 +113,63 @@ fn sweep(a: SweepArgs) -> anyhow::Result<()> {
             soft[0]
         );
     }
+    crate::io::paths::create_dir(&a.out.join("runs"))?;
     let opts = SweepOptions {
         out: a.out.clone(),
         threads: a.threads.unwrap_or(sweep.file.threads),
     };
-    let outcome = run_sweep(&sweep.points, &opts);
-    let mut data: Vec<DemMeasurement> = Vec::new();
-    let mut cpu = 0.0;
-    for r in outcome.records.iter().flatten() {
-        cpu += r.cpu_time_s;
-        data.push(DemMeasurement::from_record(r).map_err(anyhow::Error::msg)?);
-    }
-    sort(&mut data);
-    data.dedup_by(|a, b| a.hash == b.hash);
-    let unsteady = data.iter().filter(|m| !m.steady).count();
-    if unsteady > 0 {
-        eprintln!("warning: {unsteady} runs drift in Θ between the halves of their window by more than 2σ (flagged steady = 0)");
-    }
-    let sweep_bytes = std::fs::read(&a.sweep).unwrap_or_default();
-    let prov = crate::provenance::Provenance::now();
-    let lines = vec![
-        format!("{}: {}", prov.program, prov.command.join(" ")),
-        format!("sweep: {} (sha256 {})", a.sweep.display(), sha256_hex(&sweep_bytes)),
-        format!("base case: {}", sweep.base_path.display()),
-        format!(
-            "runs: {} of {} finished ({} reused, {} run now, {} failed)",
-            data.len(),
-            sweep.points.len(),
-            outcome.reused,
-            outcome.ran,
-            outcome.failed.len()
-        ),
-        format!("cpu_time_s: {cpu:.1} (sum over the finished runs of the CPU time of the thread that ran each)"),
-        "errors: *_err are standard errors of the DEM window averages (the larger of the block and autocorrelation estimates); g0_pressure_err propagates those of p* and Θ* as if independent (an overestimate); g0_contact (pair histogram) has none".into(),
-        "checks: hard_particle = k* ≥ 1e4; steady = |Θ drift between the window's halves| ≤ 2σ; theta_drift = (Θ₂ − Θ₁)/Θ".into(),
-    ];
     let csv = a.out.join("dem-data.csv");
-    write_file(&csv, to_csv(&data, &lines))?;
-    eprintln!("wrote {} ({} rows, {cpu:.0} s CPU)", csv.display(), data.len());
+    let write_dataset = |outcome: Option<&SweepOutcome>| -> anyhow::Result<usize> {
+        let (data, cpu) = dataset(&sweep, &a.out)?;
+        let runs = match outcome {
+            Some(o) => format!(
+                "runs: {} of {} finished ({} reused, {} run now, {} failed)",
+                data.len(),
+                sweep.points.len(),
+                o.reused,
+                o.ran,
+                o.failed.len()
+            ),
+            None => format!(
+                "runs: {} of {} finished (sweep in progress)",
+                data.len(),
+                sweep.points.len()
+            ),
+        };
+        let sweep_bytes = std::fs::read(&a.sweep).unwrap_or_default();
+        let prov = crate::provenance::Provenance::now();
+        let lines = vec![
+            format!("{}: {}", prov.program, prov.command.join(" ")),
+            format!("sweep: {} (sha256 {})", a.sweep.display(), sha256_hex(&sweep_bytes)),
+            format!("base case: {}", sweep.base_path.display()),
+            runs,
+            format!("cpu_time_s: {cpu:.1} (sum over the finished runs of the CPU time of the thread that ran each)"),
+            "errors: *_err are standard errors of the DEM window averages (the larger of the block and autocorrelation estimates); g0_pressure_err propagates those of p* and Θ* as if independent (an overestimate); g0_contact (pair histogram) has none".into(),
+            "checks: hard_particle = k* ≥ 1e4; steady = |Θ drift between the window's halves| ≤ 2σ; theta_drift = (Θ₂ − Θ₁)/Θ".into(),
+        ];
+        write_file(&csv, to_csv(&data, &lines))?;
+        if outcome.is_some() {
+            let unsteady = data.iter().filter(|m| !m.steady).count();
+            if unsteady > 0 {
+                eprintln!("warning: {unsteady} runs drift in Θ between the halves of their window by more than 2σ (flagged steady = 0)");
+            }
+            eprintln!(
+                "wrote {} ({} rows, {cpu:.0} s CPU)",
+                csv.display(),
+                data.len()
+            );
+        }
+        Ok(data.len())
+    };
+    let outcome = run_sweep(&sweep.points, &opts, &|| {
+        if let Err(e) = write_dataset(None) {
+            eprintln!("warning: {e:#}");
+        }
+    });
+    let finished = write_dataset(Some(&outcome))?;
     if outcome.interrupted {
         return Err(Interrupted {
-            what: format!("{} of {} runs finished", data.len(), sweep.points.len()),
+            what: format!("{finished} of {} runs finished", sweep.points.len()),
             checkpoint: a.out.join("runs"),
         }
         .into());
@@ -165,6 +182,24 @@ fn sweep(a: SweepArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// The measurements of every finished run of `sweep` under `out` (sorted; identical inputs
+/// once) and the CPU seconds they took.
+fn dataset(sweep: &Sweep, out: &Path) -> anyhow::Result<(Vec<DemMeasurement>, f64)> {
+    let mut data = Vec::new();
+    let mut cpu = 0.0;
+    let mut hashes: Vec<String> = sweep.points.iter().map(SweepPoint::hash).collect();
+    hashes.sort();
+    hashes.dedup();
+    for h in hashes {
+        if let Some(r) = RunRecord::read(&run_dir(out, &h)).filter(|r| r.hash == h) {
+            cpu += r.cpu_time_s;
+            data.push(DemMeasurement::from_record(&r).map_err(anyhow::Error::msg)?);
+        }
+    }
+    sort(&mut data);
+    Ok((data, cpu))
 }
 
 /// k* = k_n d^(Δ−1)/(ρ_s d^D γ̇²), as the DEM summary defines it.
@@ -192,7 +227,10 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
     ClosureFile::load(&a.out)?;
     if let Some(rec) = &cal.spec.calibration {
         for s in &rec.stage {
-            println!("{}: {} points, χ²/dof = {:.3}", s.name, s.points, s.chi2_per_dof);
+            println!(
+                "{}: {} points, χ²/dof = {:.3}",
+                s.name, s.points, s.chi2_per_dof
+            );
             for p in &s.parameter {
                 println!("  {:<36} {:>12.6} ± {:.6}", p.name, p.value, p.stderr);
             }
@@ -215,7 +253,14 @@ fn write_report(
     format: FigureFormat,
 ) -> anyhow::Result<()> {
     let md = dir.join("report.md");
-    write_file(&md, markdown(reports, &closure.display().to_string(), &data.display().to_string()))?;
+    write_file(
+        &md,
+        markdown(
+            reports,
+            &closure.display().to_string(),
+            &data.display().to_string(),
+        ),
+    )?;
     let mut es: Vec<f64> = reports.iter().map(|r| r.dem.e).collect();
     es.dedup();
     let ext = match format {

@@ -121,7 +121,9 @@ pub struct ParameterRecord {
 /// Piecewise-linear interpolation of `ys` over increasing `xs` at `x` ∈ [xs₀, xs_last]
 /// (a single point is a constant).
 pub fn interp(xs: &[f64], ys: &[f64], x: f64) -> f64 {
-    let k = xs.partition_point(|&v| v <= x).clamp(1, xs.len().max(2) - 1);
+    let k = xs
+        .partition_point(|&v| v <= x)
+        .clamp(1, xs.len().max(2) - 1);
     if xs.len() < 2 {
         return ys[0];
     }

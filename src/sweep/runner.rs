@@ -56,8 +56,14 @@ enum Done {
     Stopped,
 }
 
-/// Run (or reuse) every point; see the module notes.
-pub fn run_sweep(points: &[SweepPoint], opts: &SweepOptions) -> SweepOutcome {
+/// Run (or reuse) every point; see the module notes. `after_each` is called after every
+/// run that finishes now (e.g. to rewrite the dataset, so that a sweep stopped at any
+/// moment leaves one of its finished runs).
+pub fn run_sweep(
+    points: &[SweepPoint],
+    opts: &SweepOptions,
+    after_each: &(dyn Fn() + Sync),
+) -> SweepOutcome {
     let hashes: Vec<String> = points.iter().map(SweepPoint::hash).collect();
     // Identical inputs are one run.
     let mut unique: Vec<usize> = Vec::new();
@@ -89,6 +95,9 @@ pub fn run_sweep(points: &[SweepPoint], opts: &SweepOptions) -> SweepOutcome {
                     let done = run_point(&points[i], &hashes[i], &opts.out, pool.as_ref());
                     if let Ok(mut p) = progress.lock() {
                         p.report(&points[i].label, &done);
+                        if matches!(done, Done::Ran(_)) {
+                            after_each();
+                        }
                     }
                     if let Ok(mut r) = results.lock() {
                         r.insert(i, done);
@@ -128,12 +137,7 @@ pub fn run_sweep(points: &[SweepPoint], opts: &SweepOptions) -> SweepOutcome {
     outcome
 }
 
-fn run_point(
-    point: &SweepPoint,
-    hash: &str,
-    out: &Path,
-    pool: Option<&rayon::ThreadPool>,
-) -> Done {
+fn run_point(point: &SweepPoint, hash: &str, out: &Path, pool: Option<&rayon::ThreadPool>) -> Done {
     let dir = run_dir(out, hash);
     if let Some(r) = RunRecord::read(&dir).filter(|r| r.hash == hash) {
         return Done::Reused(r);
@@ -222,7 +226,11 @@ impl Progress {
             Done::Reused(_) => "reused".to_owned(),
             Done::Ran(r) => {
                 self.computed += 1;
-                let flag = if r.steady.steady { "" } else { "  [not steady]" };
+                let flag = if r.steady.steady {
+                    ""
+                } else {
+                    "  [not steady]"
+                };
                 format!("{:.1} s CPU{flag}", r.cpu_time_s)
             }
             Done::Failed(m) => format!("FAILED: {m}"),

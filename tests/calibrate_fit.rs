@@ -1,0 +1,178 @@
+//! The fit recovers the parameters of a known calibrated closure from synthetic DEM data
+//! made by that closure (homogeneous steady shear) with 1 % Gaussian noise and 1 % error
+//! bars: every parameter within 3.5 standard errors of the truth, χ²/dof near 1, and the
+//! written closure file loads back equal.
+
+use granflow::calibrate::data::DemMeasurement;
+use granflow::calibrate::fit::{calibrate, FitForm};
+use granflow::closures::calibrated::{
+    CalibratedRadial, CalibratedRestitution, CalibratedSpec, CalibratedStressRatio, Grid,
+};
+use granflow::closures::simple_shear::at_phi;
+use granflow::closures::spec::{ClosureFile, ClosureSpec};
+use granflow::closures::Material;
+use granflow::dem::average::Estimate;
+use granflow::dem::rng::Rng;
+
+fn truth() -> CalibratedSpec {
+    CalibratedSpec {
+        name: "truth".into(),
+        reference: String::new(),
+        material: Material {
+            e: 0.7,
+            mu: 0.0,
+            d: 1.0,
+            rho_s: 1.0,
+        },
+        grid: Grid {
+            e: vec![0.7, 0.9],
+            mu: vec![0.0, 0.2, 0.5],
+        },
+        radial: CalibratedRadial {
+            phi_c: vec![0.636, 0.605, 0.587],
+            alpha: vec![vec![0.6, 0.8, 1.0], vec![0.5, 0.7, 0.9]],
+            n: 1.5,
+            linearise_width: 0.01,
+        },
+        restitution: CalibratedRestitution::Seed { a: 1.5, b: 3.0 },
+        stress_ratio: CalibratedStressRatio {
+            eta_s: vec![0.12, 0.3, 0.38],
+            alpha2: 0.4,
+            i0: 0.25,
+        },
+        calibration: None,
+    }
+}
+
+const NOISE: f64 = 0.01;
+
+fn synthetic(spec: &CalibratedSpec, rng: &mut Rng) -> Vec<DemMeasurement> {
+    let mut out = Vec::new();
+    for &e in &spec.grid.e {
+        for (j, &mu) in spec.grid.mu.iter().enumerate() {
+            let mut s = spec.clone();
+            s.material.e = e;
+            s.material.mu = mu;
+            let closure = s.resolve().stack();
+            let top = spec.radial.phi_c[j] - 0.02;
+            let phis = [
+                0.03,
+                0.05,
+                0.08,
+                0.2,
+                0.3,
+                0.4,
+                0.45,
+                0.5,
+                0.53,
+                0.55,
+                top - 0.02,
+                top,
+            ];
+            for &phi in &phis {
+                let st = at_phi(&closure, phi, 1.0).unwrap();
+                let mut noisy = |v: f64| Estimate {
+                    mean: v * (1.0 + NOISE * rng.normal()),
+                    err: NOISE * v,
+                };
+                out.push(DemMeasurement {
+                    phi: Estimate {
+                        mean: phi,
+                        err: 0.0,
+                    },
+                    e,
+                    mu,
+                    n: 2000,
+                    k_star: 1e5,
+                    theta_star: noisy(st.theta_star.unwrap()),
+                    p_star: noisy(st.p_star),
+                    stress_ratio: noisy(st.stress_ratio),
+                    inertial_number: Estimate {
+                        mean: st.inertial_number,
+                        err: 0.0,
+                    },
+                    z: Estimate::default(),
+                    // What p = ρ_s φ Θ (1 + 2(1 + e) φ g0) gives back: the closure's g0.
+                    g0_pressure: noisy(st.g0.unwrap()),
+                    g0_contact: st.g0.unwrap(),
+                    dissipation_over_input: Estimate {
+                        mean: 1.0,
+                        err: 0.0,
+                    },
+                    theta_drift: Estimate::default(),
+                    steady: true,
+                    hard_particle: true,
+                    hash: format!("{e}-{mu}-{phi}"),
+                });
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn the_fit_recovers_known_parameters_from_noisy_synthetic_data() {
+    let t = truth();
+    let data = synthetic(&t, &mut Rng::new(12));
+    let form: FitForm = toml::from_str("name = \"fit\"\n[radial]\nn = 2.0\n").unwrap();
+    let cal = calibrate(&data, &form, "synthetic", "none").unwrap();
+    let rec = cal.spec.calibration.clone().unwrap();
+    let mut checked = 0;
+    let expect = |name: &str| -> f64 {
+        let r = &t.radial;
+        let mu_i = |s: &str| {
+            t.grid
+                .mu
+                .iter()
+                .position(|m| s.contains(&format!("mu={m}]")))
+                .unwrap()
+        };
+        let e_i = |s: &str| {
+            t.grid
+                .e
+                .iter()
+                .position(|e| s.contains(&format!("e={e}]")))
+                .unwrap()
+        };
+        match name {
+            "radial.n" => r.n,
+            "restitution.a" => 1.5,
+            "restitution.b" => 3.0,
+            "stress_ratio.alpha2" => t.stress_ratio.alpha2,
+            "stress_ratio.i0" => t.stress_ratio.i0,
+            n if n.starts_with("radial.phi_c") => r.phi_c[mu_i(n)],
+            n if n.starts_with("radial.alpha") => r.alpha[e_i(n)][mu_i(n)],
+            n if n.starts_with("stress_ratio.eta_s") => t.stress_ratio.eta_s[mu_i(n)],
+            other => panic!("unexpected parameter {other}"),
+        }
+    };
+    for stage in &rec.stage {
+        assert!(
+            stage.chi2_per_dof > 0.3 && stage.chi2_per_dof < 2.5,
+            "{}: χ²/dof = {}",
+            stage.name,
+            stage.chi2_per_dof
+        );
+        for p in &stage.parameter {
+            let want = expect(&p.name);
+            assert!(
+                (p.value - want).abs() < 3.5 * p.stderr && p.stderr < 0.2 * want,
+                "{}: {} ± {} against {want}",
+                p.name,
+                p.value,
+                p.stderr
+            );
+            checked += 1;
+        }
+    }
+    // 3 φ_c + 6 α + n, a and b, 3 η_s + α2 + I0.
+    assert_eq!(checked, 3 + 6 + 1 + 2 + 5);
+    // The written file is a normal closure file and reads back equal, record included.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fit.toml");
+    std::fs::write(&path, cal.spec.to_toml().unwrap()).unwrap();
+    let ClosureSpec::Calibrated(back) = ClosureFile::load(&path).unwrap().spec else {
+        panic!("kind")
+    };
+    assert_eq!(back, cal.spec);
+}
