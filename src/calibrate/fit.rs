@@ -47,55 +47,42 @@ pub struct FitForm {
 
 /// Stage 2 options.
 #[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct RestitutionForm {
     /// "seed" (e − a μ e^(−bμ)) or "table".
-    #[serde(default = "seed_form")]
     pub form: String,
     /// Points with φ ≤ this are dilute (the e_eff inversion is exact for the closure at any
     /// φ, but e_eff is a property of binary collisions: keep it dilute).
-    #[serde(default = "dilute")]
     pub dilute_phi_max: f64,
     /// Starting values of the seed form (seed 000: 1.5, 3).
-    #[serde(default = "a0")]
     pub a: f64,
-    #[serde(default = "b0")]
     pub b: f64,
 }
 
 /// Stage 1 options.
 #[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct RadialForm {
     /// Starting (or fixed) exponent n (published 3/2).
-    #[serde(default = "n0")]
     pub n: f64,
-    #[serde(default = "yes")]
     pub fit_n: bool,
     /// Starting α (0.58 published, μ = 0).
-    #[serde(default = "alpha0")]
     pub alpha: f64,
     /// δφ of the linearisation (closures.md §1).
-    #[serde(default = "width0")]
     pub linearise_width: f64,
     /// Points with φ below this do not enter the g0 fit (their g0_p carries little
     /// information and a large relative error).
-    #[serde(default)]
     pub phi_min: f64,
 }
 
 /// Stage 3 options.
 #[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct StressRatioForm {
-    #[serde(default = "eta_s0")]
     pub eta_s: f64,
-    #[serde(default = "alpha2_0")]
     pub alpha2: f64,
-    #[serde(default = "i0_0")]
     pub i0: f64,
     /// Points with φ below this do not enter the τ/p fit.
-    #[serde(default)]
     pub phi_min: f64,
 }
 
@@ -111,57 +98,25 @@ pub struct DataSelection {
     pub leave_out: Vec<[f64; 3]>,
 }
 
-fn seed_form() -> String {
-    "seed".into()
-}
-fn dilute() -> f64 {
-    0.1
-}
-fn a0() -> f64 {
-    1.5
-}
-fn b0() -> f64 {
-    3.0
-}
-fn n0() -> f64 {
-    1.5
-}
-fn yes() -> bool {
-    true
-}
-fn alpha0() -> f64 {
-    0.58
-}
-fn width0() -> f64 {
-    crate::closures::radial::DEFAULT_LINEARISE_WIDTH
-}
-fn eta_s0() -> f64 {
-    0.3
-}
-fn alpha2_0() -> f64 {
-    0.36
-}
-fn i0_0() -> f64 {
-    0.2
-}
-
 impl Default for RestitutionForm {
     fn default() -> Self {
         Self {
-            form: seed_form(),
-            dilute_phi_max: dilute(),
-            a: a0(),
-            b: b0(),
+            form: "seed".into(),
+            dilute_phi_max: 0.1,
+            // Seed 000's fit f(μ) = 1.5 μ e^(−3μ).
+            a: 1.5,
+            b: 3.0,
         }
     }
 }
 impl Default for RadialForm {
     fn default() -> Self {
         Self {
-            n: n0(),
+            // Published implementations: n = 3/2, α = 0.58 (closures.md §1).
+            n: 1.5,
             fit_n: true,
-            alpha: alpha0(),
-            linearise_width: width0(),
+            alpha: 0.58,
+            linearise_width: crate::closures::radial::DEFAULT_LINEARISE_WIDTH,
             phi_min: 0.0,
         }
     }
@@ -169,9 +124,10 @@ impl Default for RadialForm {
 impl Default for StressRatioForm {
     fn default() -> Self {
         Self {
-            eta_s: eta_s0(),
-            alpha2: alpha2_0(),
-            i0: i0_0(),
+            // Order of the yield ratio of frictional spheres; CS 2013 Table 2 α = 0.36, I0 = 0.2.
+            eta_s: 0.3,
+            alpha2: 0.36,
+            i0: 0.2,
             phi_min: 0.0,
         }
     }

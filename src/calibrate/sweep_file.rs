@@ -12,6 +12,7 @@
 //! [[block]]                         # φ values for a set of μ (φ_c depends on μ)
 //! mu = [0.0]
 //! phi = [0.05, 0.1, 0.2]
+//! set = { "run.initial_theta" = 8.0 }  # overrides for this block only (optional)
 //! ```
 
 use crate::dem::case::DemCase;
@@ -45,6 +46,10 @@ pub struct SweepFile {
 pub struct Block {
     pub mu: Vec<f64>,
     pub phi: Vec<f64>,
+    /// Overrides for this block's runs only, after the file's `[set]` (e.g. a hotter start
+    /// and a longer transient for a dilute block).
+    #[serde(default)]
+    pub set: toml::Table,
 }
 
 /// A loaded sweep: the file, its base case and the grid's points.
@@ -136,13 +141,17 @@ pub fn load_sweep(path: &Path) -> Result<Sweep, InputError> {
     }
     let mut points = Vec::new();
     for (b, blk) in file.block.iter().enumerate() {
+        let mut block_sets = sets.clone();
+        for (k, v) in &blk.set {
+            flatten(k, v, &mut block_sets);
+        }
         for &e in &file.e {
             for &mu in &blk.mu {
                 for &phi in &blk.phi {
                     for &n in &ns {
                         for &k in &ks {
                             let mut label = format!("e={e} mu={mu} phi={phi}");
-                            let mut over = sets.clone();
+                            let mut over = block_sets.clone();
                             over.push(format!("particles.phi={phi}"));
                             over.push(format!("contact.mu={mu}"));
                             over.push(format!("contact.restitution={e}"));
