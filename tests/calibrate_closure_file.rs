@@ -17,6 +17,7 @@ pub fn spec() -> CalibratedSpec {
             mu: 0.0,
             d: 1.0,
             rho_s: 1.0,
+            phi_max: None,
         },
         grid: Grid {
             e: vec![0.7, 0.9],

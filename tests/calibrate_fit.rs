@@ -23,6 +23,7 @@ fn truth() -> CalibratedSpec {
             mu: 0.0,
             d: 1.0,
             rho_s: 1.0,
+            phi_max: None,
         },
         grid: Grid {
             e: vec![0.7, 0.9],

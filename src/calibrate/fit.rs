@@ -367,9 +367,10 @@ pub fn calibrate(
                     mu: m.mu,
                     d: 1.0,
                     rho_s: 1.0,
+                    phi_max: None,
                 },
                 radial: g0_model(phi_c[j], alpha[i][j], n, width),
-                restitution: RestitutionModel::Constant,
+                restitution: RestitutionModel::Constant {},
                 ..seed_stack()
             };
             // J from the base theory's steady Θ* = 2J/(15(1 − e²)) (closures.md §3).
@@ -478,6 +479,7 @@ pub fn calibrate(
             mu: mus[0],
             d: 1.0,
             rho_s: 1.0,
+            phi_max: None,
         },
         grid: Grid { e: es, mu: mus },
         radial: CalibratedRadial {
@@ -519,16 +521,17 @@ fn seed_stack() -> KineticStack {
             mu: 0.0,
             d: 1.0,
             rho_s: 1.0,
+            phi_max: None,
         },
-        radial: RadialModel::CarnahanStarling,
+        radial: RadialModel::CarnahanStarling {},
         gd: GdOptions {
             c_star: CStar::Zero,
             ..GdOptions::default()
         },
-        restitution: RestitutionModel::Constant,
-        stress_ratio: StressRatioModel::None,
-        dissipation_length: DissipationLength::None,
-        frictional: FrictionalModel::None,
+        restitution: RestitutionModel::Constant {},
+        stress_ratio: StressRatioModel::None {},
+        dissipation_length: DissipationLength::None {},
+        frictional: FrictionalModel::None {},
     }
 }
 

@@ -62,13 +62,14 @@ pub fn gd99(e: f64) -> KineticStack {
             mu: 0.0,
             d: 1.0,
             rho_s: 1.0,
+            phi_max: None,
         },
-        radial: RadialModel::CarnahanStarling,
+        radial: RadialModel::CarnahanStarling {},
         gd: GdOptions::default(),
-        restitution: RestitutionModel::Constant,
-        stress_ratio: StressRatioModel::None,
-        dissipation_length: DissipationLength::None,
-        frictional: FrictionalModel::None,
+        restitution: RestitutionModel::Constant {},
+        stress_ratio: StressRatioModel::None {},
+        dissipation_length: DissipationLength::None {},
+        frictional: FrictionalModel::None {},
     }
 }
 

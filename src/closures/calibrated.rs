@@ -18,7 +18,7 @@ use super::restitution::{RestitutionModel, Scope};
 use super::spec::KineticSpec;
 use super::stress_ratio::StressRatioModel;
 use super::{dissipation_length::DissipationLength, frictional::FrictionalModel, Material};
-use crate::input::{check_range, InputError};
+use crate::input::{check_range, Checker, InputError};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -176,8 +176,8 @@ impl CalibratedSpec {
                 alpha2: self.stress_ratio.alpha2,
                 i0: self.stress_ratio.i0,
             },
-            dissipation_length: DissipationLength::None,
-            frictional: FrictionalModel::None,
+            dissipation_length: DissipationLength::None {},
+            frictional: FrictionalModel::None {},
         }
     }
 
@@ -302,7 +302,8 @@ impl CalibratedSpec {
         within("material.mu", m.mu, &g.mu)?;
         check_range(path, "material.d", m.d, 0.0, true, inf, true)?;
         check_range(path, "material.rho_s", m.rho_s, 0.0, true, inf, true)?;
-        Ok(())
+        // The stack at this (e, μ) must pass its families' own checks too.
+        self.resolve().check(&Checker::new(path, ""))
     }
 }
 

@@ -5,6 +5,7 @@
 //! particle diameter d in Γ is replaced by a length L ≥ d,
 //! L/d = max(1, ½ c G^(1/3) γ̇ d/√Θ).
 
+use crate::input::{Checker, InputError, Interval};
 use serde::{Deserialize, Serialize};
 
 /// The dissipation-length model, `[dissipation_length] model = "jenkins-berzi"`.
@@ -12,7 +13,7 @@ use serde::{Deserialize, Serialize};
 #[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum DissipationLength {
     /// L = d.
-    None,
+    None {},
     /// L/d = max(1, ½ c G^(1/3) γ̇ d/√Θ).
     JenkinsBerzi {
         /// Order-one constant c (≈ 0.5 in SedFoam's implementation).
@@ -20,11 +21,24 @@ pub enum DissipationLength {
     },
 }
 
+/// Largest order-one constant c accepted (SedFoam uses ≈ 0.5).
+const C_MAX: f64 = 100.0;
+
 impl DissipationLength {
+    /// Range-check the model's parameters (`c` names the `[dissipation_length]` table).
+    pub fn check(&self, c: &Checker) -> Result<(), InputError> {
+        match *self {
+            DissipationLength::None {} => Ok(()),
+            DissipationLength::JenkinsBerzi { c: constant } => {
+                c.within("c", constant, Interval::open_closed(0.0, C_MAX))
+            }
+        }
+    }
+
     /// L/d at G = φ g0, shear rate γ̇, temperature Θ and diameter d.
     pub fn ratio(&self, g: f64, shear_rate: f64, theta: f64, d: f64) -> f64 {
         match *self {
-            DissipationLength::None => 1.0,
+            DissipationLength::None {} => 1.0,
             DissipationLength::JenkinsBerzi { c } => {
                 if theta <= 0.0 {
                     return 1.0;
@@ -45,6 +59,6 @@ mod tests {
         assert_eq!(m.ratio(0.1, 1.0, 1.0, 1.0), 1.0); // dilute: L = d
                                                       // Dense and cold: ½·0.5·8^(1/3)·10/√0.01 = 0.25·2·100 = 50.
         assert!((m.ratio(8.0, 10.0, 0.01, 1.0) - 50.0).abs() < 1e-12);
-        assert_eq!(DissipationLength::None.ratio(8.0, 10.0, 0.01, 1.0), 1.0);
+        assert_eq!(DissipationLength::None {}.ratio(8.0, 10.0, 0.01, 1.0), 1.0);
     }
 }
