@@ -180,13 +180,13 @@ struct Convect {
 
 fn convect(c: &Convect, scheme: Convection, adv: &[f64], a: &mut Assembly, b: &mut [f64]) {
     let p = c.row;
-    if c.out >= 0.0 {
-        a.add(p, p, c.out);
-    } else {
-        match c.neighbour {
-            Some(n) => a.add(p, n, c.out),
-            None => b[p] -= c.out * c.neighbour_value,
-        }
+    // Both entries every time (one of them zero), so the matrix pattern does not
+    // change with the flow direction and its symbolic factorisation can be reused.
+    let (outflow, inflow) = (c.out.max(0.0), c.out.min(0.0));
+    a.add(p, p, outflow);
+    match c.neighbour {
+        Some(n) => a.add(p, n, inflow),
+        None => b[p] -= inflow * c.neighbour_value,
     }
     if scheme != Convection::VanLeer {
         return;

@@ -26,7 +26,7 @@
 use crate::closures::{Closure, LocalState};
 use crate::fv::discretise::{Convection, TimeTerm};
 use crate::fv::fields::{shear_rate, Fields};
-use crate::fv::linear::LinearError;
+use crate::fv::linear::{LinearError, LuCache};
 use crate::fv::momentum::{assemble, MomentumTerms, VelocityBcs};
 use crate::fv::out_of_plane::{self, OutOfPlane};
 use crate::fv::pressure::PressureSolver;
@@ -180,6 +180,8 @@ pub struct Projection<'f, 'a> {
     /// uⁿ⁻¹ once a step has been taken.
     older: Option<Vec<f64>>,
     steps: usize,
+    /// Symbolic LU of the momentum matrix (its pattern is fixed by the grid).
+    momentum_lu: Option<LuCache>,
     viscosity: Vec<f64>,
     gamma: Vec<f64>,
     gamma_oop: Vec<f64>,
@@ -197,6 +199,7 @@ impl<'f, 'a> Projection<'f, 'a> {
             bdf2: None,
             older: None,
             steps: 0,
+            momentum_lu: None,
             viscosity: vec![0.0; cells],
             gamma: vec![0.0; cells],
             gamma_oop: vec![0.0; cells],
@@ -249,7 +252,10 @@ impl<'f, 'a> Projection<'f, 'a> {
         );
         let (r, scale) = sys.steady_residual(&state.vel);
         let residual = if scale > 0.0 { r / scale } else { 0.0 };
-        let mut vel = sys.matrix.solve(&sys.rhs).map_err(linear)?;
+        let mut vel = sys
+            .matrix
+            .solve_cached(&sys.rhs, &mut self.momentum_lu)
+            .map_err(linear)?;
         s.divergence(&vel, &mut self.div);
         let solver = if bdf2 {
             &mut self.bdf2
