@@ -9,6 +9,7 @@ use granflow::fv::discretise::Convection;
 use granflow::fv::fields::Fields;
 use granflow::fv::mesh::{Axis, Geometry, Mesh};
 use granflow::fv::momentum::{SideVelocity, VelocityBcs};
+use granflow::fv::pressure::PressureMethod;
 use granflow::fv::staggered::{Dir, NodeKind, Staggered};
 use granflow::fv::transient::{
     steady, ClosureRheology, Flow, Newtonian, Projection, ProjectionParams, Rheology, TimeScheme,
@@ -34,6 +35,7 @@ fn flow<'a>(
         rheology,
         pressure_level: None,
         out_of_plane: None,
+        pressure_method: PressureMethod::Direct,
     }
 }
 
@@ -183,8 +185,8 @@ const GHIA_V: [(f64, f64); 15] = [
     (0.9688, -0.05906),
 ];
 
-/// Largest deviation from Ghia et al. of u and v on the centrelines of an n×n cavity.
-fn cavity_deviation(n: usize) -> (f64, f64) {
+/// The steady Re = 100 cavity on an n×n grid, with its steps and µs per cell per step.
+fn cavity(n: usize, method: PressureMethod) -> (Mesh, Fields, usize, f64) {
     let mesh = Mesh::new(
         Axis::uniform(0.0, 1.0, n).unwrap(),
         Axis::uniform(0.0, 1.0, n).unwrap(),
@@ -199,7 +201,7 @@ fn cavity_deviation(n: usize) -> (f64, f64) {
     };
     // Re = ρ U L/μ = 100.
     let rheology = Newtonian(0.01);
-    let f = flow(
+    let mut f = flow(
         &mesh,
         bcs,
         1.0,
@@ -207,11 +209,19 @@ fn cavity_deviation(n: usize) -> (f64, f64) {
         Some(Convection::VanLeer),
         &rheology,
     );
+    f.pressure_method = method;
     let mut state = Fields::at_rest(&f.grid, 1.0);
     let start = std::time::Instant::now();
     let info = steady(&f, &mut state, &params(1.0, 1e-8, 1000)).unwrap();
     let per_cell_step = start.elapsed().as_secs_f64() * 1e6 / (info.steps * n * n) as f64;
-    let s = &f.grid;
+    drop(f);
+    (mesh, state, info.steps, per_cell_step)
+}
+
+/// Largest deviation from Ghia et al. of u and v on the centrelines of an n×n cavity.
+fn cavity_deviation(n: usize) -> (f64, f64) {
+    let (mesh, state, steps, per_cell_step) = cavity(n, PressureMethod::Direct);
+    let s = Staggered::new(&mesh, [false, false]);
     // u on x = 0.5 (x-face n/2) at the cell-centre heights, with the walls' values.
     let mut u_line = vec![(0.0, 0.0)];
     u_line.extend((0..n).map(|k| (mesh.z.centre(k), state.vel[s.node(Dir::X, n / 2, k)])));
@@ -228,8 +238,7 @@ fn cavity_deviation(n: usize) -> (f64, f64) {
         .map(|&(x, v)| (interpolate(&v_line, x) - v).abs())
         .fold(0.0, f64::max);
     eprintln!(
-        "cavity {n}²: {} steps, residual {:.1e}, max |u − u_Ghia| {du:.4}, max |v − v_Ghia| {dv:.4}, {per_cell_step:.1} µs per cell per step",
-        info.steps, info.residual
+        "cavity {n}²: {steps} steps, max |u − u_Ghia| {du:.4}, max |v − v_Ghia| {dv:.4}, {per_cell_step:.1} µs per cell per step"
     );
     (du, dv)
 }
@@ -246,6 +255,27 @@ fn lid_driven_cavity_at_re_100_matches_ghia_ghia_shin_centrelines() {
         let (du, dv) = cavity_deviation(n);
         assert!(du < 0.01 && dv < 0.01, "{n}²: du {du}, dv {dv}");
     }
+}
+
+#[test]
+fn conjugate_gradient_pressure_solves_give_the_direct_solution() {
+    // The steady state does not depend on how the pressure equation is solved:
+    // PCG to 1e-12 reproduces the LU cavity to far below its discretisation error.
+    let (_, direct, _, _) = cavity(24, PressureMethod::Direct);
+    let (_, cg, steps, _) = cavity(
+        24,
+        PressureMethod::ConjugateGradient {
+            tolerance: 1e-12,
+            max_iterations: 2000,
+        },
+    );
+    let diff = direct
+        .vel
+        .iter()
+        .zip(&cg.vel)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    eprintln!("cavity 24², CG pressure: {steps} steps, max |u_CG − u_LU| {diff:.1e}");
+    assert!(diff < 1e-7, "difference {diff}");
 }
 
 #[test]

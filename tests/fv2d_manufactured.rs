@@ -8,6 +8,7 @@
 use granflow::fv::fields::Fields;
 use granflow::fv::mesh::{Axis, Geometry, Mesh};
 use granflow::fv::momentum::{SideVelocity, VelocityBcs};
+use granflow::fv::pressure::PressureMethod;
 use granflow::fv::staggered::{Dir, NodeKind, Staggered};
 use granflow::fv::transient::{steady, Flow, ProjectionParams, ViscosityField};
 use std::f64::consts::PI;
@@ -131,6 +132,7 @@ fn errors(e: &Exact, n: usize) -> (f64, f64) {
         rheology: &rheology,
         pressure_level: None,
         out_of_plane: None,
+        pressure_method: PressureMethod::Direct,
     };
     let mut state = Fields::at_rest(&flow.grid, 1.0);
     let info = steady(

@@ -15,6 +15,7 @@ use granflow::fv::fields::Fields;
 use granflow::fv::mesh::{Axis, Geometry, Mesh};
 use granflow::fv::momentum::{SideVelocity, VelocityBcs};
 use granflow::fv::out_of_plane::OutOfPlane;
+use granflow::fv::pressure::PressureMethod;
 use granflow::fv::staggered::Staggered;
 use granflow::fv::transient::{steady, ClosureRheology, Flow, ProjectionParams};
 use std::path::Path;
@@ -65,6 +66,7 @@ fn solve(
             mesh.index(0, nz - 1),
             rho * G * theta.cos() * 0.5 * H / nz as f64,
         )),
+        pressure_method: PressureMethod::Direct,
         out_of_plane: Some(OutOfPlane {
             bcs: SideBcs {
                 west: side_v.clone(),

@@ -15,6 +15,11 @@ pub enum LinearError {
     Factor(String),
     #[error("the linear solve produced non-finite values")]
     NonFinite,
+    #[error("conjugate gradients did not converge in {iterations} iterations (relative residual {relative_residual:.2e})")]
+    NoConvergence {
+        iterations: usize,
+        relative_residual: f64,
+    },
 }
 
 /// A square sparse matrix under assembly, as (row, col, value) triplets;
@@ -121,6 +126,30 @@ impl Assembly {
         }
     }
 
+    /// The matrix in compressed rows, duplicates summed (for iterative solvers).
+    pub fn to_csr(&self) -> Csr {
+        let mut order: Vec<usize> = (0..self.entries.len()).collect();
+        order.sort_unstable_by_key(|&e| (self.entries[e].row, self.entries[e].col));
+        let mut ptr = vec![0usize; self.n + 1];
+        let (mut col, mut val): (Vec<usize>, Vec<f64>) = (Vec::new(), Vec::new());
+        let mut last: Option<(usize, usize)> = None;
+        for e in order {
+            let t = &self.entries[e];
+            if last == Some((t.row, t.col)) {
+                *val.last_mut().expect("a previous entry") += t.val;
+            } else {
+                col.push(t.col);
+                val.push(t.val);
+                ptr[t.row + 1] += 1;
+                last = Some((t.row, t.col));
+            }
+        }
+        for r in 0..self.n {
+            ptr[r + 1] += ptr[r];
+        }
+        Csr { ptr, col, val }
+    }
+
     /// y_i = Σ_j |A_ij x_j| (the scale of a residual row).
     pub fn apply_abs(&self, x: &[f64]) -> Vec<f64> {
         let mut y = vec![0.0; self.n];
@@ -137,6 +166,108 @@ impl Assembly {
             y[t.row] += t.val * x[t.col];
         }
         y
+    }
+}
+
+/// A sparse matrix in compressed rows.
+#[derive(Clone, Debug)]
+pub struct Csr {
+    ptr: Vec<usize>,
+    col: Vec<usize>,
+    val: Vec<f64>,
+}
+
+/// What a conjugate-gradient solve did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CgInfo {
+    pub iterations: usize,
+    /// ‖b − A x‖₂/‖b‖₂ at exit.
+    pub relative_residual: f64,
+}
+
+impl Csr {
+    pub fn rows(&self) -> usize {
+        self.ptr.len() - 1
+    }
+
+    fn apply_into(&self, x: &[f64], y: &mut [f64]) {
+        for (r, yr) in y.iter_mut().enumerate() {
+            *yr = (self.ptr[r]..self.ptr[r + 1])
+                .map(|e| self.val[e] * x[self.col[e]])
+                .sum();
+        }
+    }
+
+    /// Jacobi-preconditioned conjugate gradients for a symmetric positive
+    /// (semi-)definite A (Saad, Iterative Methods for Sparse Linear Systems,
+    /// 2nd ed., Alg. 9.1), from the guess in `x`, to ‖r‖₂ ≤ `tolerance`·‖b‖₂.
+    /// A semidefinite A needs a consistent b (e.g. zero-sum for a Neumann Laplacian).
+    pub fn pcg(
+        &self,
+        b: &[f64],
+        x: &mut [f64],
+        tolerance: f64,
+        max_iterations: usize,
+    ) -> Result<CgInfo, LinearError> {
+        let n = self.rows();
+        let diag: Vec<f64> = (0..n)
+            .map(|r| {
+                (self.ptr[r]..self.ptr[r + 1])
+                    .find(|&e| self.col[e] == r)
+                    .map_or(1.0, |e| {
+                        if self.val[e] > 0.0 {
+                            1.0 / self.val[e]
+                        } else {
+                            1.0
+                        }
+                    })
+            })
+            .collect();
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        let bnorm = dot(b, b).sqrt();
+        if bnorm == 0.0 {
+            x.iter_mut().for_each(|v| *v = 0.0);
+            return Ok(CgInfo {
+                iterations: 0,
+                relative_residual: 0.0,
+            });
+        }
+        let mut r = vec![0.0; n];
+        self.apply_into(x, &mut r);
+        r.iter_mut().zip(b).for_each(|(ri, bi)| *ri = bi - *ri);
+        let mut z: Vec<f64> = r.iter().zip(&diag).map(|(a, d)| a * d).collect();
+        let mut p = z.clone();
+        let mut q = vec![0.0; n];
+        let mut rz = dot(&r, &z);
+        for it in 0..max_iterations {
+            let rel = dot(&r, &r).sqrt() / bnorm;
+            if rel <= tolerance {
+                return Ok(CgInfo {
+                    iterations: it,
+                    relative_residual: rel,
+                });
+            }
+            self.apply_into(&p, &mut q);
+            let alpha = rz / dot(&p, &q);
+            if !alpha.is_finite() {
+                return Err(LinearError::NonFinite);
+            }
+            for i in 0..n {
+                x[i] += alpha * p[i];
+                r[i] -= alpha * q[i];
+                z[i] = r[i] * diag[i];
+            }
+            let rz_new = dot(&r, &z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            for i in 0..n {
+                p[i] = z[i] + beta * p[i];
+            }
+        }
+        Err(LinearError::NoConvergence {
+            iterations: max_iterations,
+            relative_residual: dot(&r, &r).sqrt() / bnorm,
+        })
     }
 }
 
@@ -227,6 +358,35 @@ mod tests {
         let x = [0.3, 0.2, 0.1];
         let y = b.solve_cached(&b.apply(&x), &mut cache).unwrap();
         approx::assert_abs_diff_eq!(y[2], 0.1, epsilon = 1e-13);
+    }
+
+    #[test]
+    fn conjugate_gradients_solve_a_laplacian_like_the_direct_solver() {
+        // 1D Dirichlet Laplacian (SPD): PCG and LU agree to the CG tolerance.
+        let n = 50;
+        let mut a = Assembly::new(n);
+        for i in 0..n {
+            a.add(i, i, 2.0 + 0.01 * i as f64);
+            if i > 0 {
+                a.add(i, i - 1, -1.0);
+                a.add(i - 1, i, -1.0);
+            }
+        }
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).sin()).collect();
+        let direct = a.solve(&b).unwrap();
+        let mut x = vec![0.0; n];
+        let info = a.to_csr().pcg(&b, &mut x, 1e-12, 200).unwrap();
+        assert!(
+            info.iterations <= n,
+            "CG converges in at most n steps in exact arithmetic"
+        );
+        for i in 0..n {
+            approx::assert_abs_diff_eq!(x[i], direct[i], epsilon = 1e-9);
+        }
+        assert!(matches!(
+            a.to_csr().pcg(&b, &mut vec![0.0; n], 1e-12, 2),
+            Err(LinearError::NoConvergence { .. })
+        ));
     }
 
     #[test]

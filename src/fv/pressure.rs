@@ -10,15 +10,41 @@
 //! first open cell is pinned to φ = 0, which is exact because the right-hand
 //! side sums to the net boundary inflow, zero for a closed or periodic domain.
 //! The matrix depends only on the mesh, ρ and Δt, so it is factored once
-//! (faer sparse LU) and reused every step.
+//! (faer sparse LU) and reused every step — or, where the factors stop
+//! fitting, solved by Jacobi-preconditioned conjugate gradients on the
+//! (symmetric, semidefinite) unpinned operator, warm-started from the last φ.
 
-use crate::fv::linear::{Assembly, Factored, LinearError};
+use crate::fv::linear::{Assembly, CgInfo, Csr, Factored, LinearError};
 use crate::fv::staggered::{Dir, NodeKind, Staggered};
 
-/// The factored pressure operator and the per-node correction coefficients.
+/// How the pressure equation is solved.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum PressureMethod {
+    /// Sparse LU, factored once.
+    #[default]
+    Direct,
+    /// Jacobi-preconditioned CG to ‖r‖ ≤ tolerance·‖b‖.
+    ConjugateGradient {
+        tolerance: f64,
+        max_iterations: usize,
+    },
+}
+
+#[derive(Debug)]
+enum Operator {
+    Direct(Factored),
+    Cg {
+        matrix: Csr,
+        tolerance: f64,
+        max_iterations: usize,
+        last: Vec<f64>,
+    },
+}
+
+/// The pressure operator (factored, or for CG) and the per-node correction coefficients.
 #[derive(Debug)]
 pub struct PressureSolver {
-    lu: Factored,
+    op: Operator,
     /// c_f = Δt/(α ρ_f) per velocity node (zero on fixed nodes).
     coeff: Vec<f64>,
     pin: usize,
@@ -27,7 +53,12 @@ pub struct PressureSolver {
 impl PressureSolver {
     /// Assemble and factor the operator for density `rho` per cell and the
     /// effective step `dt_alpha` = Δt/α (α = 1 backward Euler, 3/2 BDF2).
-    pub fn new(s: &Staggered<'_>, rho: &[f64], dt_alpha: f64) -> Result<Self, LinearError> {
+    pub fn new(
+        s: &Staggered<'_>,
+        rho: &[f64],
+        dt_alpha: f64,
+        method: PressureMethod,
+    ) -> Result<Self, LinearError> {
         let m = s.mesh;
         let mut coeff = vec![0.0; s.unknowns()];
         for d in [Dir::X, Dir::Z] {
@@ -47,7 +78,8 @@ impl PressureSolver {
         for k in 0..m.nz() {
             for i in 0..m.nx() {
                 let p = m.index(i, k);
-                if !m.is_open(i, k) || p == pin {
+                let pinned = p == pin && method == PressureMethod::Direct;
+                if !m.is_open(i, k) || pinned {
                     a.add(p, p, 1.0);
                     continue;
                 }
@@ -66,17 +98,25 @@ impl PressureSolver {
                 a.add(p, p, diag);
             }
         }
-        Ok(Self {
-            lu: a.factor()?,
-            coeff,
-            pin,
-        })
+        let op = match method {
+            PressureMethod::Direct => Operator::Direct(a.factor()?),
+            PressureMethod::ConjugateGradient {
+                tolerance,
+                max_iterations,
+            } => Operator::Cg {
+                matrix: a.to_csr(),
+                tolerance,
+                max_iterations,
+                last: vec![0.0; m.cells()],
+            },
+        };
+        Ok(Self { op, coeff, pin })
     }
 
     /// Project `vel` (u*) onto the discretely solenoidal fields: returns φ and
     /// corrects `vel` in place; `div` is ∇·u* per cell on entry.
     pub fn project(
-        &self,
+        &mut self,
         s: &Staggered<'_>,
         vel: &mut [f64],
         div: &[f64],
@@ -92,8 +132,29 @@ impl PressureSolver {
                 }
             })
             .collect();
-        b[self.pin] = 0.0;
-        let phi = self.lu.solve(&b)?;
+        let phi = match &mut self.op {
+            Operator::Direct(lu) => {
+                b[self.pin] = 0.0;
+                lu.solve(&b)?
+            }
+            Operator::Cg {
+                matrix,
+                tolerance,
+                max_iterations,
+                last,
+            } => {
+                // Remove the round-off from the compatibility condition Σ b = 0.
+                let open = m.mask().iter().filter(|o| **o).count() as f64;
+                let mean = b.iter().sum::<f64>() / open;
+                for (bp, o) in b.iter_mut().zip(m.mask()) {
+                    if *o {
+                        *bp -= mean;
+                    }
+                }
+                let _: CgInfo = matrix.pcg(&b, last, *tolerance, *max_iterations)?;
+                last.clone()
+            }
+        };
         for d in [Dir::X, Dir::Z] {
             for c in 0..s.n(d.other()) {
                 for f in 0..s.n(d) + 1 {

@@ -29,7 +29,7 @@ use crate::fv::fields::{shear_rate, Fields};
 use crate::fv::linear::{LinearError, LuCache};
 use crate::fv::momentum::{assemble, MomentumTerms, VelocityBcs};
 use crate::fv::out_of_plane::{self, OutOfPlane};
-use crate::fv::pressure::PressureSolver;
+use crate::fv::pressure::{PressureMethod, PressureSolver};
 use crate::fv::staggered::Staggered;
 
 /// What a rheology sees of one cell.
@@ -104,6 +104,8 @@ pub struct Flow<'a> {
     pub pressure_level: Option<(usize, f64)>,
     /// The out-of-plane velocity component, if the flow carries one.
     pub out_of_plane: Option<OutOfPlane>,
+    /// How the pressure equation is solved.
+    pub pressure_method: PressureMethod,
 }
 
 /// Time discretisation.
@@ -264,10 +266,13 @@ impl<'f, 'a> Projection<'f, 'a> {
         };
         if solver.is_none() {
             let alpha = if bdf2 { 1.5 } else { 1.0 };
-            *solver = Some(PressureSolver::new(s, &flow.density, self.dt / alpha).map_err(linear)?);
+            *solver = Some(
+                PressureSolver::new(s, &flow.density, self.dt / alpha, flow.pressure_method)
+                    .map_err(linear)?,
+            );
         }
         let phi = solver
-            .as_ref()
+            .as_mut()
             .expect("created above")
             .project(s, &mut vel, &self.div)
             .map_err(linear)?;
