@@ -32,7 +32,7 @@ pub enum PressureMethod {
 
 #[derive(Debug)]
 enum Operator {
-    Direct(Factored),
+    Direct(Box<Factored>),
     Cg {
         matrix: Csr,
         tolerance: f64,
@@ -99,7 +99,7 @@ impl PressureSolver {
             }
         }
         let op = match method {
-            PressureMethod::Direct => Operator::Direct(a.factor()?),
+            PressureMethod::Direct => Operator::Direct(Box::new(a.factor()?)),
             PressureMethod::ConjugateGradient {
                 tolerance,
                 max_iterations,
