@@ -38,6 +38,7 @@ enum Operator {
         tolerance: f64,
         max_iterations: usize,
         last: Vec<f64>,
+        iterations: usize,
     },
 }
 
@@ -108,9 +109,18 @@ impl PressureSolver {
                 tolerance,
                 max_iterations,
                 last: vec![0.0; m.cells()],
+                iterations: 0,
             },
         };
         Ok(Self { op, coeff, pin })
+    }
+
+    /// Iterations of the last CG solve (zero for the direct method).
+    pub fn last_iterations(&self) -> usize {
+        match &self.op {
+            Operator::Direct(_) => 0,
+            Operator::Cg { iterations, .. } => *iterations,
+        }
     }
 
     /// Project `vel` (u*) onto the discretely solenoidal fields: returns φ and
@@ -142,6 +152,7 @@ impl PressureSolver {
                 tolerance,
                 max_iterations,
                 last,
+                iterations,
             } => {
                 // Remove the round-off from the compatibility condition Σ b = 0.
                 let open = m.mask().iter().filter(|o| **o).count() as f64;
@@ -151,7 +162,8 @@ impl PressureSolver {
                         *bp -= mean;
                     }
                 }
-                let _: CgInfo = matrix.pcg(&b, last, *tolerance, *max_iterations)?;
+                let info: CgInfo = matrix.pcg(&b, last, *tolerance, *max_iterations)?;
+                *iterations = info.iterations;
                 last.clone()
             }
         };
