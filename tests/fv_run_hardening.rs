@@ -40,12 +40,13 @@ fn series(dir: &Path) -> Vec<(f64, String)> {
 
 #[test]
 fn issue_8_7_a_run_failing_at_iteration_1_keeps_a_finite_restartable_state() {
-    // Gravity 1e300 makes every residual row overflow the linear solve at the first
-    // iteration (sparse LU "SymbolicSingular"). The run used to write `"residual": null`
-    // (the residual of a state never observed), a checkpoint no restart could read.
+    // Gravity 1e20 (with g = 1 the case's unit) makes the linear solve fail at the first
+    // iteration (sparse LU "SymbolicSingular", measured). The run used to write
+    // `"residual": null` (the residual of a state never observed), a checkpoint no restart
+    // could read.
     let dir = tempfile::tempdir().unwrap();
     let case = repo("cases/chute/garzo-dufty.toml");
-    let sets = ["chute.gravity=1e300"];
+    let sets = ["chute.gravity=1e20"];
     let outcome = run_case(&case, &opts(dir.path(), &sets)).unwrap();
     let message = outcome.failure.expect("no steady state");
     assert!(message.contains("iteration 1"), "{message}");
