@@ -243,8 +243,13 @@ impl RunWriter {
                 (Some(f), _) => format!("NOT STEADY (last state): {f}"),
             },
         ];
-        fields.table.write_csv(&self.out.join(PROFILE), &header)?;
-        write_residuals(&self.out.join(RESIDUALS), &s.history)?;
+        let named = |path: PathBuf, r: std::io::Result<()>| {
+            r.map_err(|reason| crate::io::paths::WriteError { path, reason })
+        };
+        let profile = self.out.join(PROFILE);
+        named(profile.clone(), fields.table.write_csv(&profile, &header))?;
+        let residuals = self.out.join(RESIDUALS);
+        named(residuals.clone(), write_residuals(&residuals, &s.history))?;
         let mut outputs: Vec<String> = [PROFILE, RESIDUALS, SERIES, SUMMARY]
             .map(str::to_owned)
             .to_vec();
