@@ -2,6 +2,7 @@
 //! its validation (every error names the file, the key and the allowed range)
 //! and the construction of the [`Closure`] it describes.
 
+use super::calibrated::CalibratedSpec;
 use super::check_size_density;
 use super::dissipation_length::DissipationLength;
 use super::frictional::FrictionalModel;
@@ -25,6 +26,9 @@ pub enum ClosureSpec {
     KineticTheory(KineticSpec),
     /// `kind = "mu-i"`: the μ(I) rheology.
     MuI(MuISpec),
+    /// `kind = "calibrated"`: a seed-000 stack with parameters tabulated in (e, μ)
+    /// (`granflow calibrate fit`, [`super::calibrated`]).
+    Calibrated(CalibratedSpec),
 }
 
 /// A kinetic-theory stack. Omitted families default to "none"/"constant";
@@ -153,12 +157,15 @@ impl ClosureFile {
             Some(toml::Value::String(k)) if k == "mu-i" => {
                 ClosureSpec::MuI(from_table(path, table)?)
             }
+            Some(toml::Value::String(k)) if k == "calibrated" => {
+                ClosureSpec::Calibrated(from_table(path, table)?)
+            }
             other => {
                 return Err(InputError::Range {
                     path: path.to_owned(),
                     key: "kind".into(),
                     value: other.map_or_else(|| "(missing)".to_owned(), |v| v.to_string()),
-                    allowed: "expected \"kinetic-theory\" or \"mu-i\"".into(),
+                    allowed: "expected \"kinetic-theory\", \"mu-i\" or \"calibrated\"".into(),
                 })
             }
         };
@@ -180,6 +187,14 @@ impl ClosureFile {
                 }
                 if let Some(mu) = mu {
                     k.material.mu = mu;
+                }
+            }
+            ClosureSpec::Calibrated(c) => {
+                if let Some(e) = e {
+                    c.material.e = e;
+                }
+                if let Some(mu) = mu {
+                    c.material.mu = mu;
                 }
             }
             ClosureSpec::MuI(_) => {
@@ -204,12 +219,14 @@ impl ClosureFile {
         match &self.spec {
             ClosureSpec::KineticTheory(k) => &k.name,
             ClosureSpec::MuI(m) => &m.name,
+            ClosureSpec::Calibrated(c) => &c.name,
         }
     }
 
     fn validate(&self) -> Result<(), InputError> {
         let at = |table| Checker::new(&self.path, table);
         match &self.spec {
+            ClosureSpec::Calibrated(c) => c.validate(&self.path),
             ClosureSpec::KineticTheory(k) => k.check(&at("")),
             ClosureSpec::MuI(m) => {
                 check_size_density(&at("material"), m.material.d, m.material.rho_s)?;
@@ -224,6 +241,7 @@ impl ClosureFile {
     pub fn build(&self) -> Box<dyn Closure> {
         match &self.spec {
             ClosureSpec::KineticTheory(k) => Box::new(k.stack()),
+            ClosureSpec::Calibrated(c) => Box::new(c.resolve().stack()),
             ClosureSpec::MuI(m) => Box::new(MuI::new(
                 m.name.clone(),
                 // e = 1, μ = 0 are placeholders that μ(I) never reads.
