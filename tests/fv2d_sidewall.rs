@@ -33,6 +33,17 @@ fn solve(
     nx: usize,
     nz: usize,
 ) -> (Mesh, Vec<f64>, usize) {
+    solve_with(closure, width, nx, nz, None)
+}
+
+/// As [`solve`], with Coulomb sidewalls of friction μ_w instead of no-slip ones.
+fn solve_with(
+    closure: &dyn Closure,
+    width: Option<f64>,
+    nx: usize,
+    nz: usize,
+    mu_w: Option<f64>,
+) -> (Mesh, Vec<f64>, usize) {
     let w = width.unwrap_or(H / nz as f64 * nx as f64);
     let mesh = Mesh::new(
         Axis::uniform(-0.5 * w, 0.5 * w, nx).unwrap(),
@@ -40,10 +51,12 @@ fn solve(
         Geometry::Planar,
     )
     .unwrap();
-    let (side_u, side_v) = match width {
-        Some(_) => (SideVelocity::wall(nz, 0.0), SideBc::Value(vec![0.0; nz])),
-        None => (SideVelocity::Periodic, SideBc::Periodic),
+    let (side_u, side_v) = match (width, mu_w) {
+        (Some(_), None) => (SideVelocity::wall(nz, 0.0), SideBc::Value(vec![0.0; nz])),
+        (Some(_), Some(_)) => (SideVelocity::wall(nz, 0.0), SideBc::Flux(vec![0.0; nz])),
+        (None, _) => (SideVelocity::Periodic, SideBc::Periodic),
     };
+    let friction = [mu_w, mu_w, None, None];
     let bcs = VelocityBcs {
         west: side_u.clone(),
         east: side_u,
@@ -75,6 +88,7 @@ fn solve(
                 north: SideBc::Flux(vec![0.0; nx]),
             },
             gravity: G * theta.sin(),
+            friction,
         }),
     };
     let mut state = Fields::at_rest(&flow.grid, PHI);
@@ -170,4 +184,45 @@ fn sidewall_chute_centre_approaches_the_wide_channel_limit_and_is_symmetric() {
         .map(|(k, i)| (v[mesh.index(i, k)] - v[mesh.index(15 - i, k)]).abs())
         .fold(0.0, f64::max);
     assert!(asym < 1e-12 * wide, "asymmetry {asym}");
+}
+
+#[test]
+fn coulomb_sidewalls_span_the_no_slip_and_frictionless_limits() {
+    // μ_w = 0: frictionless sidewalls, every column is the periodic (1D) solution;
+    // μ_w = 50 ≫ the stress ratio of the flow: the wall sticks and the cross-section
+    // is the no-slip one (the Coulomb wall in series with the half cell tends to the
+    // no-slip condition); μ_w = 0.3: the wall slips part of the way, a centre speed
+    // in between. Measured (W/h = 2, 16²): 0.4076, 0.1499, 0.1322 m/s,
+    // no-slip 0.1322 m/s.
+    let (closure, _) = beads();
+    let (nx, nz, ratio) = (16, 16, 2.0);
+    let (mesh1, v1, _) = solve(closure.as_ref(), None, 2, nz);
+    let (mesh, free, _) = solve_with(closure.as_ref(), Some(ratio * H), nx, nz, Some(0.0));
+    let frictionless = (0..nz)
+        .flat_map(|k| (0..nx).map(move |i| (i, k)))
+        .map(|(i, k)| (free[mesh.index(i, k)] - v1[mesh1.index(0, k)]).abs())
+        .fold(0.0, f64::max);
+    let (_, stick, _) = solve_with(closure.as_ref(), Some(ratio * H), nx, nz, Some(50.0));
+    let (_, noslip, _) = solve(closure.as_ref(), Some(ratio * H), nx, nz);
+    let (_, mid, _) = solve_with(closure.as_ref(), Some(ratio * H), nx, nz, Some(0.3));
+    let top = |v: &[f64], i: usize| v[mesh.index(i, nz - 1)];
+    let centre = |v: &[f64]| 0.5 * (top(v, nx / 2 - 1) + top(v, nx / 2));
+    eprintln!(
+        "W/h = 2, centre surface speed: μ_w = 0 {:.4}, 0.3 {:.4}, 50 {:.4}, no-slip {:.4} m/s; wall cell {:.4} {:.4} {:.4} {:.4}; frictionless vs 1D {frictionless:.1e}",
+        centre(&free),
+        centre(&mid),
+        centre(&stick),
+        centre(&noslip),
+        top(&free, 0),
+        top(&mid, 0),
+        top(&stick, 0),
+        top(&noslip, 0)
+    );
+    assert!(
+        // Both states are converged to a residual of 1e-9, not to round-off.
+        frictionless < 1e-5 * v1[mesh1.index(0, nz - 1)],
+        "frictionless walls: {frictionless}"
+    );
+    assert!(centre(&free) > centre(&mid) && centre(&mid) > centre(&stick));
+    assert!((centre(&stick) - centre(&noslip)).abs() < 1e-3 * centre(&noslip));
 }

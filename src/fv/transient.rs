@@ -309,6 +309,7 @@ impl<'f, 'a> Projection<'f, 'a> {
                     &self.viscosity,
                     &flow.density,
                     &vel,
+                    &p,
                     &state.v,
                     self.dt,
                     flow.convection,
@@ -335,7 +336,14 @@ impl<'f, 'a> Projection<'f, 'a> {
         let m = s.mesh;
         shear_rate(s, vel, &mut self.gamma);
         if let Some(oop) = &self.flow.out_of_plane {
-            out_of_plane::shear_rate_squared(s, &oop.bcs, &state.v, &mut self.gamma_oop);
+            out_of_plane::shear_rate_squared(
+                s,
+                oop,
+                &self.viscosity,
+                pressure,
+                &state.v,
+                &mut self.gamma_oop,
+            );
             for (g, o) in self.gamma.iter_mut().zip(&self.gamma_oop) {
                 *g = (*g * *g + o).sqrt();
             }
