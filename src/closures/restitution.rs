@@ -1,6 +1,7 @@
 //! Effective restitution: how friction's extra dissipation enters a theory of
 //! smooth spheres (closures.md §4, seed 000).
 
+use crate::input::{Checker, InputError, Interval};
 use serde::{Deserialize, Serialize};
 
 /// Where the effective restitution replaces e.
@@ -20,7 +21,7 @@ pub enum Scope {
 #[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum RestitutionModel {
     /// e_eff = e.
-    Constant,
+    Constant {},
     /// e_eff = e − a μ exp(−b μ), the seed-000 fit f(μ) = 1.5 μ e^(−3μ)
     /// (a = 1.5, b = 3 by default; Chialvo & Sundaresan, Phys. Fluids 25, 070603, 2013).
     Friction {
@@ -47,6 +48,12 @@ fn default_b() -> f64 {
     3.0
 }
 
+/// Largest amplitude a of the fit f(μ) = a μ e^(−bμ): the seed's is 1.5, and at
+/// a = 10 the loss already exceeds e for any μ near 1/b (e_eff is then floored).
+const FIT_A_MAX: f64 = 10.0;
+/// Largest decay rate b of the fit (the seed's is 3).
+const FIT_B_MAX: f64 = 100.0;
+
 /// Smallest effective restitution allowed: e_eff ≤ 0 has no meaning, and the
 /// seed fit reaches it only for e < f(μ), far outside its calibration range.
 pub const E_EFF_MIN: f64 = 1e-3;
@@ -55,7 +62,7 @@ impl RestitutionModel {
     /// The effective restitution for normal restitution `e` and friction `mu`.
     pub fn effective(&self, e: f64, mu: f64) -> f64 {
         match *self {
-            RestitutionModel::Constant => e,
+            RestitutionModel::Constant {} => e,
             RestitutionModel::Friction { a, b, .. } => {
                 (e - a * mu * (-b * mu).exp()).max(E_EFF_MIN)
             }
@@ -63,10 +70,19 @@ impl RestitutionModel {
         }
     }
 
+    /// Range-check the model's parameters (`c` names the `[restitution]` table).
+    pub fn check(&self, c: &Checker) -> Result<(), InputError> {
+        if let RestitutionModel::Friction { a, b, .. } = *self {
+            c.within("a", a, Interval::closed(0.0, FIT_A_MAX))?;
+            c.within("b", b, Interval::closed(0.0, FIT_B_MAX))?;
+        }
+        Ok(())
+    }
+
     /// Where the effective value is used.
     pub fn scope(&self) -> Scope {
         match *self {
-            RestitutionModel::Constant => Scope::Everywhere,
+            RestitutionModel::Constant {} => Scope::Everywhere,
             RestitutionModel::Friction { scope, .. } | RestitutionModel::JenkinsZhang { scope } => {
                 scope
             }

@@ -6,12 +6,26 @@ use super::contact::{
     HistoryRotation, NormalDamping, NormalLaw,
 };
 use super::spin::particle_volume;
-use crate::input::{check_range, read_toml_with_overrides, InputError};
+use crate::input::{apply_overrides, check_range, compact, from_table, read_toml, InputError};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// Smallest t_c / dt accepted (spec dem.md: N_c ≥ 20).
 pub const MIN_STEPS_PER_COLLISION: f64 = 20.0;
+/// Largest magnitude of the derived scales (box volume, particle mass, k_n/m_eff) and of
+/// their inverses: √f64::MAX ≈ 1.3e154, so products of two of them, as the summary forms
+/// (ρ_s d^D γ̇², k_n d^{Δ−1}), stay finite.
+pub const MAX_MAGNITUDE: f64 = 1e150;
+/// Most particles in a case: at ≈ 1.5 kB each (measured at φ = 0.58, 2026-12-15: 577 MB for
+/// 4·10⁵), 10⁷ particles take ~15 GB; `particles.n = 5e9` aborted on allocation, and the
+/// neighbour list indexes particles with u32.
+pub const MAX_PARTICLES: usize = 10_000_000;
+/// Most steps in a run: step · dt is exact in f64 up to 2^53 steps (`run.dt = 5e-324` asked
+/// for 2^64 steps).
+pub const MAX_STEPS: f64 = 9_007_199_254_740_992.0;
+/// Most samples a run keeps: each is held in memory and written to every checkpoint
+/// (≈ 600 bytes of JSON: 10⁶ samples make checkpoints of 600 MB).
+pub const MAX_SAMPLES: f64 = 1e6;
 /// Random close packing bounds (3D spheres 0.74 is the FCC limit; 2D disks 0.9069 hexagonal).
 const PHI_MAX_3D: f64 = 0.74;
 const PHI_MAX_2D: f64 = 0.9069;
@@ -186,9 +200,49 @@ pub struct OutputSpec {
     pub checkpoint_every: u64,
 }
 
+/// Which subcommand a case file is for, from its top-level keys.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CaseKind {
+    /// A DEM shear cell (`granflow dem run`): has `[particles]` or `[contact]`.
+    Dem,
+    /// A continuum case (`granflow run`): has `closure`, `[grid]` or a flow table.
+    Continuum,
+    /// Neither: leave the error to the reader that was asked.
+    Unknown,
+}
+
+/// Tell a DEM case file from a continuum one, so that a file given to the wrong subcommand
+/// gets "use `granflow run`" instead of "unknown field `closure`" (issue 9).
+pub fn case_kind(table: &toml::Table) -> CaseKind {
+    let has = |keys: &[&str]| keys.iter().any(|k| table.contains_key(*k));
+    if has(&["particles", "contact"]) {
+        CaseKind::Dem
+    } else if has(&[
+        "closure",
+        "closure_overrides",
+        "grid",
+        "chute",
+        "couette",
+        "hopper",
+    ]) {
+        CaseKind::Continuum
+    } else {
+        CaseKind::Unknown
+    }
+}
+
 /// Read a case file, apply overrides, validate.
 pub fn load_case(path: &Path, sets: &[String]) -> Result<DemCase, InputError> {
-    let case: DemCase = read_toml_with_overrides(path, sets)?;
+    let mut table: toml::Table = read_toml(path)?;
+    if case_kind(&table) == CaseKind::Continuum {
+        return Err(InputError::Parse {
+            path: path.to_owned(),
+            message: "this is a continuum case file, not a DEM shear cell: use `granflow run`"
+                .into(),
+        });
+    }
+    apply_overrides(path, &mut table, sets)?;
+    let case: DemCase = from_table(path, table)?;
     case.validate(path)?;
     Ok(case)
 }
@@ -293,6 +347,54 @@ impl DemCase {
         }
     }
 
+    /// Box volume N v̄_p / φ (area in 2D) for small diameter `d`, v̄_p the mean particle volume.
+    fn box_volume(&self, d: f64) -> f64 {
+        let p = &self.particles;
+        let v = |d: f64| particle_volume(self.dimension, 0.5 * d);
+        let mean = (1.0 - p.fraction_large) * v(d) + p.fraction_large * v(d * p.size_ratio);
+        p.n as f64 * mean / p.phi
+    }
+
+    /// The box volume and the particle mass within [1/[`MAX_MAGNITUDE`], MAX_MAGNITUDE]:
+    /// `particles.diameter = 1e308` overflowed them to ∞ and the cell grid to "capacity
+    /// overflow" (issue 8).
+    fn check_magnitudes(&self, path: &Path) -> Result<(), InputError> {
+        let p = &self.particles;
+        let inside = |x: f64| (1.0 / MAX_MAGNITUDE..=MAX_MAGNITUDE).contains(&x);
+        // V = V(1) d^D: the diameters that put V at the bounds.
+        let v1 = self.box_volume(1.0);
+        let root = |x: f64| x.powf(1.0 / self.dimension as f64);
+        if !inside(self.box_volume(p.diameter)) {
+            return Err(range_err(
+                path,
+                "particles.diameter",
+                compact(p.diameter),
+                format!(
+                    "allowed range is [{}, {}] for particles.n = {} and particles.phi = {} (box volume within 1e±150)",
+                    compact(root(1.0 / (MAX_MAGNITUDE * v1))),
+                    compact(root(MAX_MAGNITUDE / v1)),
+                    p.n,
+                    compact(p.phi)
+                ),
+            ));
+        }
+        let vp = particle_volume(self.dimension, 0.5 * p.diameter);
+        if !inside(p.density * vp) {
+            return Err(range_err(
+                path,
+                "particles.density",
+                compact(p.density),
+                format!(
+                    "allowed range is [{}, {}] for particles.diameter = {} (particle mass within 1e±150)",
+                    compact(1.0 / (MAX_MAGNITUDE * vp)),
+                    compact(MAX_MAGNITUDE / vp),
+                    compact(p.diameter)
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Check every value against its allowed range.
     pub fn validate(&self, path: &Path) -> Result<(), InputError> {
         let inf = f64::INFINITY;
@@ -305,12 +407,12 @@ impl DemCase {
             ));
         }
         let p = &self.particles;
-        if p.n < 2 {
+        if !(2..=MAX_PARTICLES).contains(&p.n) {
             return Err(range_err(
                 path,
                 "particles.n",
                 p.n,
-                "allowed range is [2, ∞)",
+                format!("allowed range is [2, {MAX_PARTICLES}] (≈ 1.5 kB of memory per particle)"),
             ));
         }
         let phi_max = if self.dimension == 3 {
@@ -339,8 +441,23 @@ impl DemCase {
             false,
         )?;
         check_range(path, "particles.density", p.density, 0.0, true, inf, true)?;
+        self.check_magnitudes(path)?;
         let c = &self.contact;
         check_range(path, "contact.k_n", c.k_n, 0.0, true, inf, true)?;
+        // k_n/m_eff enters t_c = π/√(k_n/m_eff − γ²/4): beyond the bound it overflows and the
+        // run.dt check below would print a NaN range (issue 8).
+        let k_max = MAX_MAGNITUDE * 0.5 * self.small_mass();
+        if c.k_n > k_max {
+            return Err(range_err(
+                path,
+                "contact.k_n",
+                compact(c.k_n),
+                format!(
+                    "allowed range is (0, {}] for these particles (k_n/m_eff ≤ 1e150)",
+                    compact(k_max)
+                ),
+            ));
+        }
         check_range(path, "contact.mu", c.mu, 0.0, false, inf, true)?;
         let kt_lo_open = c.mu > 0.0;
         check_range(
@@ -436,6 +553,14 @@ impl DemCase {
         }
         let r = &self.run;
         let t_c = self.collision_time();
+        if !(t_c.is_finite() && t_c > 0.0) {
+            return Err(range_err(
+                path,
+                "contact.k_n",
+                compact(c.k_n),
+                "gives no finite binary collision time with these particles and damping (lower k_n or the damping)",
+            ));
+        }
         check_range(
             path,
             "run.dt",
@@ -471,6 +596,30 @@ impl DemCase {
                 "run.sample_every",
                 0,
                 "allowed range is [1, ∞)",
+            ));
+        }
+        let steps = r.duration / r.dt;
+        if steps > MAX_STEPS {
+            return Err(range_err(
+                path,
+                "run.dt",
+                compact(r.dt),
+                format!(
+                    "run.duration / run.dt is more than 2^53 = {MAX_STEPS:e} steps (give a larger dt or a shorter run.duration)"
+                ),
+            ));
+        }
+        let kept = steps / r.sample_every as f64;
+        if kept > MAX_SAMPLES {
+            return Err(range_err(
+                path,
+                "run.sample_every",
+                r.sample_every,
+                format!(
+                    "allowed range is [{}, ∞) for this run: it would keep {} samples (at most {MAX_SAMPLES:e}, each in memory and in every checkpoint)",
+                    (steps / MAX_SAMPLES).ceil(),
+                    compact(kept.floor())
+                ),
             ));
         }
         let samples = ((r.duration - r.transient) / (r.sample_every as f64 * r.dt)).floor();
