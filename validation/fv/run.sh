@@ -8,7 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 cargo build --release --quiet
 g=target/release/granflow
-kt="--closure closures/garzo-dufty.toml --closure closures/garzo-dufty-c0.toml \
+kt="--closure closures/garzo-dufty-frictional.toml --closure closures/garzo-dufty.toml --closure closures/garzo-dufty-c0.toml \
     --closure closures/jenkins-berzi.toml --closure closures/chialvo-sundaresan.toml \
     --closure closures/chialvo-sundaresan-2013.toml"
 # A closure without a steady state on a case is a result of the table, not a failure of
