@@ -113,9 +113,23 @@ fn synthetic(spec: &CalibratedSpec, rng: &mut Rng) -> Vec<DemMeasurement> {
 
 #[test]
 fn the_fit_recovers_known_parameters_from_noisy_synthetic_data() {
+    recovers("theory");
+}
+
+#[test]
+fn the_fit_recovers_them_with_j_from_the_frictionless_runs() {
+    // The synthetic μ = 0 points are the closure's own, so the frictionless-DEM reference
+    // is the theory up to their noise: the same parameters come back.
+    recovers("frictionless-dem");
+}
+
+fn recovers(j_from: &str) {
     let t = truth();
     let data = synthetic(&t, &mut Rng::new(12));
-    let form: FitForm = toml::from_str("name = \"fit\"\n[radial]\nn = 2.0\n").unwrap();
+    let form: FitForm = toml::from_str(&format!(
+        "name = \"fit\"\n[radial]\nn = 2.0\n[restitution]\nj_from = \"{j_from}\"\n"
+    ))
+    .unwrap();
     let cal = calibrate(&data, &form, "synthetic", "none").unwrap();
     let rec = cal.spec.calibration.clone().unwrap();
     let mut checked = 0;

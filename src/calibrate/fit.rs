@@ -54,6 +54,12 @@ pub struct RestitutionForm {
     /// Points with φ ≤ this are dilute (the e_eff inversion is exact for the closure at any
     /// φ, but e_eff is a property of binary collisions: keep it dilute).
     pub dilute_phi_max: f64,
+    /// Where J of e_eff = √(1 − 2J(γ̇d)²/(15Θ)) comes from: "theory" (the fitted g0's
+    /// kinetic theory at the normal e, closures.md §4) or "frictionless-dem" (the μ = 0 DEM
+    /// run at the same e and φ, J = (15/2)(1 − e²)Θ*(μ = 0), so that e_eff(e, 0) = e exactly:
+    /// measured, GD99 is 48 % above the DEM's Θ* at φ = 0.05, e = 0.7, which the theory
+    /// reference would read as friction; validation/calibration/README.md).
+    pub j_from: String,
     /// Starting values of the seed form (seed 000: 1.5, 3).
     pub a: f64,
     pub b: f64,
@@ -103,6 +109,7 @@ impl Default for RestitutionForm {
         Self {
             form: "seed".into(),
             dilute_phi_max: 0.1,
+            j_from: "theory".into(),
             // Seed 000's fit f(μ) = 1.5 μ e^(−3μ).
             a: 1.5,
             b: 3.0,
@@ -359,6 +366,8 @@ pub fn calibrate(
     let inversions: Vec<(f64, f64, f64, f64)> = used
         .iter()
         .filter(|m| m.phi.mean <= form.restitution.dilute_phi_max)
+        // Against the frictionless runs themselves the inversion is e_eff = e by construction.
+        .filter(|m| m.mu > 0.0 || form.restitution.j_from == "theory")
         .filter_map(|m| {
             let (i, j) = (index(&es, m.e), index(&mus, m.mu));
             let stack = KineticStack {
@@ -373,11 +382,24 @@ pub fn calibrate(
                 restitution: RestitutionModel::Constant {},
                 ..seed_stack()
             };
-            // J from the base theory's steady Θ* = 2J/(15(1 − e²)) (closures.md §3).
-            let j_jb = 7.5 * (1.0 - m.e * m.e) * stack.base_simple_shear(m.phi.mean).0;
+            // J from the steady Θ* = 2J/(15(1 − e²)) of the reference (closures.md §3):
+            // the base theory, or the frictionless DEM run at this (e, φ).
+            let reference = if form.restitution.j_from == "frictionless-dem" {
+                let r = used
+                    .iter()
+                    .find(|r| r.mu == 0.0 && close(r.e, m.e) && close(r.phi.mean, m.phi.mean))?;
+                (r.theta_star.mean, r.theta_star.err)
+            } else {
+                (stack.base_simple_shear(m.phi.mean).0, 0.0)
+            };
+            let j_jb = 7.5 * (1.0 - m.e * m.e) * reference.0;
             let t = m.theta_star.mean;
             let e_eff = effective_from_dilute_temperature(j_jb, t)?;
-            let sigma = j_jb / (15.0 * e_eff.max(1e-3) * t * t) * m.theta_star.err;
+            // x = 2J/(15Θ) = 1 − e_eff², σ_e = σ_x/(2 e_eff).
+            let x = 1.0 - e_eff * e_eff;
+            let sx =
+                x * ((reference.1 / reference.0).powi(2) + (m.theta_star.err / t).powi(2)).sqrt();
+            let sigma = sx / (2.0 * e_eff.max(1e-3));
             Some((m.e, m.mu, e_eff, sigma))
         })
         .collect();
