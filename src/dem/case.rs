@@ -6,7 +6,7 @@ use super::contact::{
     HistoryRotation, NormalDamping, NormalLaw,
 };
 use super::spin::particle_volume;
-use crate::input::{apply_overrides, check_range, from_table, read_toml, InputError};
+use crate::input::{apply_overrides, check_range, compact, from_table, read_toml, InputError};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -16,6 +16,16 @@ pub const MIN_STEPS_PER_COLLISION: f64 = 20.0;
 /// their inverses: √f64::MAX ≈ 1.3e154, so products of two of them, as the summary forms
 /// (ρ_s d^D γ̇², k_n d^{Δ−1}), stay finite.
 pub const MAX_MAGNITUDE: f64 = 1e150;
+/// Most particles in a case: at ≈ 1.5 kB each (measured at φ = 0.58, 2026-12-15: 577 MB for
+/// 4·10⁵), 10⁷ particles take ~15 GB; `particles.n = 5e9` aborted on allocation, and the
+/// neighbour list indexes particles with u32.
+pub const MAX_PARTICLES: usize = 10_000_000;
+/// Most steps in a run: step · dt is exact in f64 up to 2^53 steps (`run.dt = 5e-324` asked
+/// for 2^64 steps).
+pub const MAX_STEPS: f64 = 9_007_199_254_740_992.0;
+/// Most samples a run keeps: each is held in memory and written to every checkpoint
+/// (≈ 600 bytes of JSON: 10⁶ samples make checkpoints of 600 MB).
+pub const MAX_SAMPLES: f64 = 1e6;
 /// Random close packing bounds (3D spheres 0.74 is the FCC limit; 2D disks 0.9069 hexagonal).
 const PHI_MAX_3D: f64 = 0.74;
 const PHI_MAX_2D: f64 = 0.9069;
@@ -237,15 +247,6 @@ pub fn load_case(path: &Path, sets: &[String]) -> Result<DemCase, InputError> {
     Ok(case)
 }
 
-/// A number for an error line: as written when short, in exponent form when it would run to
-/// many digits (`1e308`, not 309 characters).
-fn short(x: f64) -> String {
-    [x.to_string(), format!("{x:e}")]
-        .into_iter()
-        .find(|s| s.len() <= 12)
-        .unwrap_or_else(|| format!("{x:.4e}"))
-}
-
 fn range_err(
     path: &Path,
     key: &str,
@@ -367,13 +368,13 @@ impl DemCase {
             return Err(range_err(
                 path,
                 "particles.diameter",
-                short(p.diameter),
+                compact(p.diameter),
                 format!(
                     "allowed range is [{}, {}] for particles.n = {} and particles.phi = {} (box volume within 1e±150)",
-                    short(root(1.0 / (MAX_MAGNITUDE * v1))),
-                    short(root(MAX_MAGNITUDE / v1)),
+                    compact(root(1.0 / (MAX_MAGNITUDE * v1))),
+                    compact(root(MAX_MAGNITUDE / v1)),
                     p.n,
-                    short(p.phi)
+                    compact(p.phi)
                 ),
             ));
         }
@@ -382,12 +383,12 @@ impl DemCase {
             return Err(range_err(
                 path,
                 "particles.density",
-                short(p.density),
+                compact(p.density),
                 format!(
                     "allowed range is [{}, {}] for particles.diameter = {} (particle mass within 1e±150)",
-                    short(1.0 / (MAX_MAGNITUDE * vp)),
-                    short(MAX_MAGNITUDE / vp),
-                    short(p.diameter)
+                    compact(1.0 / (MAX_MAGNITUDE * vp)),
+                    compact(MAX_MAGNITUDE / vp),
+                    compact(p.diameter)
                 ),
             ));
         }
@@ -406,12 +407,12 @@ impl DemCase {
             ));
         }
         let p = &self.particles;
-        if p.n < 2 {
+        if !(2..=MAX_PARTICLES).contains(&p.n) {
             return Err(range_err(
                 path,
                 "particles.n",
                 p.n,
-                "allowed range is [2, ∞)",
+                format!("allowed range is [2, {MAX_PARTICLES}] (≈ 1.5 kB of memory per particle)"),
             ));
         }
         let phi_max = if self.dimension == 3 {
@@ -450,10 +451,10 @@ impl DemCase {
             return Err(range_err(
                 path,
                 "contact.k_n",
-                short(c.k_n),
+                compact(c.k_n),
                 format!(
                     "allowed range is (0, {}] for these particles (k_n/m_eff ≤ 1e150)",
-                    short(k_max)
+                    compact(k_max)
                 ),
             ));
         }
@@ -556,7 +557,7 @@ impl DemCase {
             return Err(range_err(
                 path,
                 "contact.k_n",
-                short(c.k_n),
+                compact(c.k_n),
                 "gives no finite binary collision time with these particles and damping (lower k_n or the damping)",
             ));
         }
@@ -595,6 +596,30 @@ impl DemCase {
                 "run.sample_every",
                 0,
                 "allowed range is [1, ∞)",
+            ));
+        }
+        let steps = r.duration / r.dt;
+        if steps > MAX_STEPS {
+            return Err(range_err(
+                path,
+                "run.dt",
+                compact(r.dt),
+                format!(
+                    "run.duration / run.dt is more than 2^53 = {MAX_STEPS:e} steps (give a larger dt or a shorter run.duration)"
+                ),
+            ));
+        }
+        let kept = steps / r.sample_every as f64;
+        if kept > MAX_SAMPLES {
+            return Err(range_err(
+                path,
+                "run.sample_every",
+                r.sample_every,
+                format!(
+                    "allowed range is [{}, ∞) for this run: it would keep {} samples (at most {MAX_SAMPLES:e}, each in memory and in every checkpoint)",
+                    (steps / MAX_SAMPLES).ceil(),
+                    compact(kept.floor())
+                ),
             ));
         }
         let samples = ((r.duration - r.transient) / (r.sample_every as f64 * r.dt)).floor();

@@ -26,10 +26,10 @@
 use crate::closures::{Closure, LocalState};
 use crate::fv::discretise::{Convection, TimeTerm};
 use crate::fv::fields::{shear_rate, Fields};
-use crate::fv::linear::LinearError;
+use crate::fv::linear::{LinearError, LuCache};
 use crate::fv::momentum::{assemble, MomentumTerms, VelocityBcs};
 use crate::fv::out_of_plane::{self, OutOfPlane};
-use crate::fv::pressure::PressureSolver;
+use crate::fv::pressure::{PressureMethod, PressureSolver};
 use crate::fv::staggered::Staggered;
 
 /// What a rheology sees of one cell.
@@ -104,6 +104,8 @@ pub struct Flow<'a> {
     pub pressure_level: Option<(usize, f64)>,
     /// The out-of-plane velocity component, if the flow carries one.
     pub out_of_plane: Option<OutOfPlane>,
+    /// How the pressure equation is solved.
+    pub pressure_method: PressureMethod,
 }
 
 /// Time discretisation.
@@ -180,6 +182,8 @@ pub struct Projection<'f, 'a> {
     /// uⁿ⁻¹ once a step has been taken.
     older: Option<Vec<f64>>,
     steps: usize,
+    /// Symbolic LU of the momentum matrix (its pattern is fixed by the grid).
+    momentum_lu: Option<LuCache>,
     viscosity: Vec<f64>,
     gamma: Vec<f64>,
     gamma_oop: Vec<f64>,
@@ -197,6 +201,7 @@ impl<'f, 'a> Projection<'f, 'a> {
             bdf2: None,
             older: None,
             steps: 0,
+            momentum_lu: None,
             viscosity: vec![0.0; cells],
             gamma: vec![0.0; cells],
             gamma_oop: vec![0.0; cells],
@@ -249,7 +254,10 @@ impl<'f, 'a> Projection<'f, 'a> {
         );
         let (r, scale) = sys.steady_residual(&state.vel);
         let residual = if scale > 0.0 { r / scale } else { 0.0 };
-        let mut vel = sys.matrix.solve(&sys.rhs).map_err(linear)?;
+        let mut vel = sys
+            .matrix
+            .solve_cached(&sys.rhs, &mut self.momentum_lu)
+            .map_err(linear)?;
         s.divergence(&vel, &mut self.div);
         let solver = if bdf2 {
             &mut self.bdf2
@@ -258,10 +266,13 @@ impl<'f, 'a> Projection<'f, 'a> {
         };
         if solver.is_none() {
             let alpha = if bdf2 { 1.5 } else { 1.0 };
-            *solver = Some(PressureSolver::new(s, &flow.density, self.dt / alpha).map_err(linear)?);
+            *solver = Some(
+                PressureSolver::new(s, &flow.density, self.dt / alpha, flow.pressure_method)
+                    .map_err(linear)?,
+            );
         }
         let phi = solver
-            .as_ref()
+            .as_mut()
             .expect("created above")
             .project(s, &mut vel, &self.div)
             .map_err(linear)?;
