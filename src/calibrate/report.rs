@@ -204,6 +204,7 @@ pub fn markdown(reports: &[PointReport], closure: &str, dataset: &str) -> String
 struct PanelSpec {
     title: &'static str,
     x_label: &'static str,
+    y_label: &'static str,
     log_x: bool,
     log_y: bool,
     /// Where the legend sits (clear of the data).
@@ -218,6 +219,7 @@ const PANELS: [PanelSpec; 4] = [
     PanelSpec {
         title: "Θ* = Θ/(γ̇d)²",
         x_label: "φ",
+        y_label: "Θ*",
         log_x: false,
         log_y: true,
         legend: SeriesLabelPosition::UpperRight,
@@ -227,6 +229,7 @@ const PANELS: [PanelSpec; 4] = [
     PanelSpec {
         title: "p* = p/(ρ_s γ̇²d²)",
         x_label: "φ",
+        y_label: "p*",
         log_x: false,
         log_y: true,
         legend: SeriesLabelPosition::UpperMiddle,
@@ -236,6 +239,7 @@ const PANELS: [PanelSpec; 4] = [
     PanelSpec {
         title: "τ/p",
         x_label: "φ",
+        y_label: "τ/p",
         log_x: false,
         log_y: false,
         legend: SeriesLabelPosition::LowerRight,
@@ -245,6 +249,7 @@ const PANELS: [PanelSpec; 4] = [
     PanelSpec {
         title: "τ/p against I",
         x_label: "I = γ̇d/√(p/ρ_s)",
+        y_label: "τ/p",
         log_x: true,
         log_y: false,
         legend: SeriesLabelPosition::LowerRight,
@@ -408,7 +413,7 @@ fn draw_panel<DB: DrawingBackend>(
             chart
                 .configure_mesh()
                 .x_desc(panel.x_label)
-                .y_desc(panel.title)
+                .y_desc(panel.y_label)
                 .label_style(("sans-serif", 14))
                 .draw()
                 .map_err(|e| e.to_string())?;
