@@ -193,6 +193,15 @@ impl RunWriter {
             return Err(e);
         }
         let Fields::Column(fields) = &s.fields;
+        // Never a non-finite number in an output: a state whose derived quantities overflow
+        // is an error of the case's scales.
+        if let Some((column, cell)) = fields.table.first_non_finite() {
+            anyhow::bail!(
+                "{}: the solution's {column} is not finite in cell {cell} of {} (the case's scales overflow f64: check gravity, mass_per_area, speeds and φ against the closure's units)",
+                input.case_path.display(),
+                fields.table.z.len()
+            );
+        }
         if self.series.last().map(|e| e.iteration) != Some(s.at.iteration) {
             self.push_snapshot(&s.fields, s.at.iteration)?;
         }
@@ -234,8 +243,13 @@ impl RunWriter {
                 (Some(f), _) => format!("NOT STEADY (last state): {f}"),
             },
         ];
-        fields.table.write_csv(&self.out.join(PROFILE), &header)?;
-        write_residuals(&self.out.join(RESIDUALS), &s.history)?;
+        let named = |path: PathBuf, r: std::io::Result<()>| {
+            r.map_err(|reason| crate::io::paths::WriteError { path, reason })
+        };
+        let profile = self.out.join(PROFILE);
+        named(profile.clone(), fields.table.write_csv(&profile, &header))?;
+        let residuals = self.out.join(RESIDUALS);
+        named(residuals.clone(), write_residuals(&residuals, &s.history))?;
         let mut outputs: Vec<String> = [PROFILE, RESIDUALS, SERIES, SUMMARY]
             .map(str::to_owned)
             .to_vec();
