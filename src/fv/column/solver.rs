@@ -226,7 +226,7 @@ pub fn diagnose(col: &Column<'_>, x: &[f64]) -> String {
     let mut parts = Vec::new();
     if at_limit > 0 {
         parts.push(format!(
-            "φ is at the closure limit φ_c = {:.4} in {at_limit} of {n} cells (the layer jams: the closure gives no flowing steady state here)",
+            "φ is at the closure's packing limit φ_max = {:.4} in {at_limit} of {n} cells (the layer jams: the closure gives no flowing steady state here)",
             col.closure.phi_limit()
         ));
     }
