@@ -2,7 +2,7 @@
 //! developed reference solver of [`crate::fv::column`] with its continuation
 //! stages, and the column's output fields.
 
-use crate::cases::file::{short, Start};
+use crate::cases::file::Start;
 use crate::cases::output::ProfileTable;
 use crate::cases::setup::{CaseInput, Fields, MassBalance, Problem, Report, SolveInfo};
 use crate::cases::summary::Checks;
@@ -11,6 +11,7 @@ use crate::closures::{Closure, ClosureFile, ClosureKind};
 use crate::fv::boundary::{SlipBc, TopBc};
 use crate::fv::column::solver::{solve_sequenced, Flow, Progress, SteadyError, SteadyParams};
 use crate::fv::column::{Column, Profile, T, VARS};
+use crate::input::compact;
 use crate::input::InputError;
 
 /// What a column set-up adds to the shared column problem: its reference checks.
@@ -74,11 +75,11 @@ impl<'a> ColumnProblem<'a> {
             return Err(InputError::Range {
                 path: input.case_path.to_owned(),
                 key: keys.mass.to_owned(),
-                value: short(mass_per_area),
+                value: compact(mass_per_area),
                 allowed: format!(
                     "allowed range is [{}, {}] kg/m² ({:e} to {:e} grain layers ρ_s d of closure `{}`)",
-                    short(lo),
-                    short(hi),
+                    compact(lo),
+                    compact(hi),
                     GRAIN_LAYERS.0,
                     GRAIN_LAYERS.1,
                     input.closure.name()

@@ -2,7 +2,7 @@
 //! overrides and range checks that name the file, the key and the range.
 
 use crate::fv::boundary::{EnergyBc, SlipBc, WallBc};
-use crate::input::{apply_overrides, check_range, from_table, read_toml, InputError};
+use crate::input::{apply_overrides, check_range, compact, from_table, read_toml, InputError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -170,22 +170,12 @@ impl GridSpec {
         Err(InputError::Range {
             path: path.to_owned(),
             key: "grid.stretching".to_owned(),
-            value: short(r),
+            value: compact(r),
             allowed: format!(
                 "allowed range is [{lo:.6}, {hi:.6}] for grid.cells = {} (largest/smallest cell mass at most {MAX_CELL_MASS_RATIO:e})",
                 self.cells
             ),
         })
-    }
-}
-
-/// A number as a person writes it: plain between 1e-4 and 1e6, else in exponent form
-/// (Display would print 1e308 with 309 digits).
-pub fn short(v: f64) -> String {
-    if v == 0.0 || (1e-4..1e6).contains(&v.abs()) || !v.is_finite() {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
     }
 }
 
@@ -349,8 +339,8 @@ impl KeyRange {
         format!(
             "{}{}, {}{}",
             if self.lo_open { '(' } else { '[' },
-            short(self.lo),
-            short(self.hi),
+            compact(self.lo),
+            compact(self.hi),
             if self.hi_open { ')' } else { ']' }
         )
     }

@@ -5,8 +5,9 @@
 //! there, a model key's choices come from serde's "expected one of" message, and
 //! a number's range is the [`crate::cases::file::RANGES`] entry load checks it against.
 
-use crate::cases::file::{range_of, short, CaseFile, ChuteSpec, CouetteSpec, GridSpec};
+use crate::cases::file::{range_of, CaseFile, ChuteSpec, CouetteSpec, GridSpec};
 use crate::fv::boundary::{EnergyBc, SlipBc, WallBc};
+use crate::input::compact;
 use std::fmt::Write;
 
 /// One key of the reference.
@@ -137,7 +138,7 @@ pub fn case_keys() -> Vec<KeyDoc> {
                     Ok(toml::Value::Table(t)) => get(&t, &key).map_or_else(
                         || "none".to_owned(),
                         |v| match v {
-                            toml::Value::Float(f) => format!("`{}`", short(*f)),
+                            toml::Value::Float(f) => format!("`{}`", compact(*f)),
                             v => format!("`{v}`"),
                         },
                     ),

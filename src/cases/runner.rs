@@ -298,7 +298,7 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
         return Err(InputError::Range {
             path: case_path.to_owned(),
             key: "solver.dt_fraction".to_owned(),
-            value: crate::cases::file::short(case.solver.dt_fraction),
+            value: crate::input::compact(case.solver.dt_fraction),
             allowed: format!(
                 "the first pseudo-time step dt_fraction × {} = {:e} s must be finite and above {:e} s: check the [{table}] scales (gravity, speeds) against the closure's d = {} m",
                 if table == "chute" { "√(d/g)" } else { "1/γ̇" },

@@ -4,12 +4,13 @@
 
 use crate::cases::cell_masses;
 use crate::cases::column::{rheology_phi, ColumnChecks, ColumnKeys, ColumnProblem};
-use crate::cases::file::{short, CouetteSpec, GridSpec};
+use crate::cases::file::{CouetteSpec, GridSpec};
 use crate::cases::setup::{CaseInput, Problem, Setup};
 use crate::cases::summary::{Checks, HomogeneousShearCheck};
 use crate::closures::{simple_shear, Closure};
 use crate::fv::boundary::{TopBc, WallBc};
 use crate::fv::column::{Column, Profile};
+use crate::input::compact;
 use crate::input::InputError;
 
 impl Setup for CouetteSpec {
@@ -23,10 +24,10 @@ impl Setup for CouetteSpec {
             return Err(InputError::Range {
                 path: input.case_path.to_owned(),
                 key: "couette.mass_per_area".to_owned(),
-                value: short(self.mass_per_area),
+                value: compact(self.mass_per_area),
                 allowed: format!(
                     "the mean solids fraction m/(ρ_s gap) = {} must be below the φ limit {limit} of closure `{}`",
-                    short(mean),
+                    compact(mean),
                     input.closure.name()
                 ),
             });
