@@ -169,3 +169,22 @@ fn overflowing_derived_scales_name_the_key_the_user_set_and_never_print_nan() {
     assert!(m.contains("key `particles.diameter` = 1e308"), "{m}");
     assert!(!m.contains("inf") && !m.contains("NaN"), "{m}");
 }
+
+#[test]
+fn a_shear_rate_whose_dimensionless_scales_underflow_is_refused_not_run_to_null_groups() {
+    // Found by tests/dem_case_fuzz.rs (issue 8): `shear.rate = 5e-324` loaded, ran, and wrote
+    // Θ*, p*, k* and Γ/(γ̇τ) as null, because (γ̇d)² and ρ_s d² γ̇² underflow to 0. The bound
+    // keeps each scale c·γ̇² within 1e±150; for d = 1, ρ_s = 6/π the tightest lower one is
+    // (γ̇ d)² ≥ 1e-150, i.e. γ̇ ≥ 1e-75.
+    for rate in ["5e-324", "1e-300", "1e-76", "1e300"] {
+        let m = error_of("rate = 1.0", &format!("rate = {rate}"), &[]);
+        assert!(m.contains("shear.rate") && m.contains("1e-75"), "{m}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(&dir, &GOOD.replace("rate = 1.0", "rate = 1e-75"));
+    load_case(&path, &[]).expect("the lower bound itself is allowed");
+    // Oscillatory shear: the rate scale is γ0 ω.
+    let osc = "mode = \"oscillatory\"\namplitude = 0.02\nomega = 5e-324";
+    let m = error_of("mode = \"steady\"\nrate = 1.0", osc, &[]);
+    assert!(m.contains("shear.omega") && m.contains("amplitude"), "{m}");
+}

@@ -395,6 +395,49 @@ impl DemCase {
         Ok(())
     }
 
+    /// The rate scale γ̇ (γ0 ω oscillatory) within the bounds that keep the summary's scales
+    /// (γ̇ d̄)², ρ_s d̄² γ̇² and ρ_s d̄^D γ̇² (of Θ*, p*, k*) within [1/[`MAX_MAGNITUDE`],
+    /// MAX_MAGNITUDE]: `shear.rate = 5e-324` ran and wrote Θ*, p*, k* as null, their scales
+    /// having underflowed to 0 (found by tests/dem_case_fuzz.rs, issue 8).
+    fn check_rate(&self, path: &Path) -> Result<(), InputError> {
+        let d = self.mean_diameter();
+        let rho = self.particles.density;
+        // Each scale is c γ̇²; the bounds on the box and the particle mass keep c finite.
+        let c = [d * d, rho * d * d, rho * d.powi(self.dimension as i32)];
+        let lo = c
+            .iter()
+            .map(|c| (1.0 / (MAX_MAGNITUDE * c)).sqrt())
+            .fold(0.0, f64::max);
+        let hi = c
+            .iter()
+            .map(|c| (MAX_MAGNITUDE / c).sqrt())
+            .fold(f64::INFINITY, f64::min);
+        let g = self.rate_scale();
+        if (lo..=hi).contains(&g) {
+            return Ok(());
+        }
+        let (key, what) = match self.shear {
+            ShearSpec::Steady { .. } => ("shear.rate", "allowed range is"),
+            ShearSpec::Oscillatory { .. } => {
+                ("shear.omega", "shear.amplitude · shear.omega must be in")
+            }
+        };
+        let value = match self.shear {
+            ShearSpec::Steady { rate } => rate,
+            ShearSpec::Oscillatory { omega, .. } => omega,
+        };
+        Err(range_err(
+            path,
+            key,
+            compact(value),
+            format!(
+                "{what} [{}, {}] for these particles (the scales of Θ*, p*, k* within 1e±150)",
+                compact(lo),
+                compact(hi)
+            ),
+        ))
+    }
+
     /// Check every value against its allowed range.
     pub fn validate(&self, path: &Path) -> Result<(), InputError> {
         let inf = f64::INFINITY;
@@ -547,6 +590,7 @@ impl DemCase {
                 }
             }
         }
+        self.check_rate(path)?;
         if let Some(s) = &self.servo {
             check_range(path, "servo.pressure", s.pressure, 0.0, true, inf, true)?;
             check_range(path, "servo.gain", s.gain, 0.0, true, inf, true)?;

@@ -249,6 +249,7 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
         write_sample(&mut ts, D, s)?;
     }
     let end = opts.max_steps.map_or(total, |m| m.min(total));
+    let truncated = end < total;
     let transient_step = (case.run.transient / case.run.dt).round() as u64;
     let scales = Scales {
         normal: case.contact_law().normal,
@@ -381,12 +382,16 @@ fn run_dim<const D: usize>(case: &DemCase, opts: &RunOptions) -> anyhow::Result<
         }
     }
     Checkpoint::capture(identity, &cell, &samples, &measurer.gr, total).write(&ck_path)?;
-    let mut summary = summarize(
-        case,
-        &samples,
-        &measurer.gr,
-        &info(case, &cell, total, packing_wall),
-    );
+    let info = info(case, &cell, total, packing_wall);
+    // A run cut short by `max_steps` (tests, the library, `dem bench`'s warm-up) can end
+    // before its window holds two blocks of samples: it then gets the facts without averages,
+    // as an interrupted run does, not means of an empty window (0) and a 0/0 energy balance
+    // (null) — found by tests/dem_case_fuzz.rs. A whole run's window is checked on load.
+    let mut summary = if truncated {
+        partial_summary(case, &samples, &measurer, &info)
+    } else {
+        summarize(case, &samples, &measurer.gr, &info)
+    };
     summary["status"] = "complete".into();
     write_json(&out.join("summary.json"), &summary)?;
     write_gr(
@@ -447,9 +452,9 @@ fn info<const D: usize>(
     }
 }
 
-/// The summary of an interrupted run: the averages so far where the window already holds
-/// enough samples for them (as many as a case must ask for: two blocks of two), else the
-/// facts of the run alone.
+/// The summary of an interrupted run (or one cut short by `max_steps`): the averages so far
+/// where the window already holds enough samples for them (as many as a case must ask for:
+/// two blocks of two), else the facts of the run alone.
 fn partial_summary(
     case: &DemCase,
     samples: &[Sample],
@@ -466,6 +471,7 @@ fn partial_summary(
         "note": format!("no averages yet: the window (t ≥ run.transient = {}) holds {window} samples, {} are needed", case.run.transient, 2 * case.run.blocks),
         "steps": info.steps,
         "wall_time_s": info.wall_time_s,
+        "cpu_time_s": info.cpu_time_s,
         "inputs": serde_json::to_value(case).unwrap_or_default(),
         "provenance": serde_json::to_value(crate::provenance::Provenance::now()).unwrap_or_default(),
     })
