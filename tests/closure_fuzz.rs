@@ -7,6 +7,11 @@
 use granflow::closures::simple_shear::{self, ShearState};
 use granflow::closures::{ClosureFile, ClosureKind};
 use proptest::prelude::*;
+
+mod common {
+    pub mod toml_mutation;
+}
+use common::toml_mutation::{apply, mutation};
 use std::path::{Path, PathBuf};
 
 /// Cases per run: ~1 ms each (a parse and a few root solves), so a few seconds.
@@ -32,32 +37,6 @@ fn bundled() -> Vec<(PathBuf, toml::Table)> {
         .collect()
 }
 
-/// Dotted paths of every value (leaves) and every table, in a fixed order.
-fn paths(
-    t: &toml::Table,
-    prefix: &[String],
-    leaves: &mut Vec<Vec<String>>,
-    tables: &mut Vec<Vec<String>>,
-) {
-    tables.push(prefix.to_vec());
-    for (k, v) in t {
-        let mut p = prefix.to_vec();
-        p.push(k.clone());
-        match v {
-            toml::Value::Table(inner) => paths(inner, &p, leaves, tables),
-            _ => leaves.push(p),
-        }
-    }
-}
-
-fn table_at<'a>(t: &'a mut toml::Table, path: &[String]) -> Option<&'a mut toml::Table> {
-    let mut t = t;
-    for k in path {
-        t = t.get_mut(k)?.as_table_mut()?;
-    }
-    Some(t)
-}
-
 /// The replacement values a mutation may set.
 fn value() -> impl Strategy<Value = toml::Value> {
     use toml::Value as V;
@@ -80,51 +59,6 @@ fn value() -> impl Strategy<Value = toml::Value> {
         Just(V::Array(vec![V::Integer(1)])),
         Just(V::Table(toml::Table::new())),
     ]
-}
-
-#[derive(Clone, Debug)]
-enum Mutation {
-    /// Set the leaf with this index (modulo the count) to a value.
-    Set(usize, toml::Value),
-    /// Drop the leaf with this index.
-    Drop(usize),
-    /// Add an unknown key to the table with this index.
-    Unknown(usize),
-}
-
-fn mutation() -> impl Strategy<Value = Mutation> {
-    prop_oneof![
-        4 => (any::<usize>(), value()).prop_map(|(i, v)| Mutation::Set(i, v)),
-        1 => any::<usize>().prop_map(Mutation::Drop),
-        1 => any::<usize>().prop_map(Mutation::Unknown),
-    ]
-}
-
-fn apply(t: &mut toml::Table, m: &Mutation) {
-    let (mut leaves, mut tables) = (vec![], vec![]);
-    paths(t, &[], &mut leaves, &mut tables);
-    // The leaf's table and key; the bundled files all have leaves.
-    let leaf = |i: usize| {
-        let p = &leaves[i % leaves.len()];
-        let (last, parent) = p.split_last().unwrap();
-        (parent.to_vec(), last.clone())
-    };
-    match m {
-        Mutation::Set(i, v) => {
-            let (parent, key) = leaf(*i);
-            table_at(t, &parent).unwrap().insert(key, v.clone());
-        }
-        Mutation::Drop(i) => {
-            let (parent, key) = leaf(*i);
-            table_at(t, &parent).unwrap().remove(&key);
-        }
-        Mutation::Unknown(i) => {
-            let p = tables[i % tables.len()].clone();
-            table_at(t, &p)
-                .unwrap()
-                .insert("fuzz_unknown_key".into(), toml::Value::Float(1.0));
-        }
-    }
 }
 
 fn assert_one_line_naming(file: &Path, message: &str) {
@@ -163,7 +97,7 @@ proptest! {
     #[test]
     fn mutated_closure_files_give_one_line_errors_or_finite_states(
         file in 0usize..64,
-        mutations in prop::collection::vec(mutation(), 1..4),
+        mutations in prop::collection::vec(mutation(value()), 1..4),
     ) {
         let files = bundled();
         let (original, table) = &files[file % files.len()];

@@ -12,12 +12,18 @@
 use granflow::dem::case::load_case;
 use granflow::dem::run::{run_case, RunOptions};
 use proptest::prelude::*;
+
+mod common {
+    pub mod toml_mutation;
+}
+use common::toml_mutation::{apply, mutation, Mutation};
 use proptest::test_runner::{Config, RngSeed};
 use std::path::{Path, PathBuf};
 
-/// Mutated cases per run: a load takes well under a millisecond, a run ~10 ms.
-const CASES: u32 = 5000;
-/// Runs only for cases this small (the task's "tiny case": tests/inputs/dem/small-3d.toml has 150).
+/// Mutated cases per run: a load takes well under a millisecond, a run ~10 ms; 3000 took
+/// 4.7 s of CPU (12.9 s wall at load average 6 on 2 cores, 2026-12-15), inside the 30 s bound.
+const CASES: u32 = 3000;
+/// Runs only for cases this small (tests/inputs/dem/small-3d.toml has 150 particles).
 const MAX_RUN_N: usize = 200;
 const RUN_STEPS: u64 = 300;
 const MAX_PACKING_STEPS: u64 = 2000;
@@ -119,73 +125,6 @@ fn value() -> impl Strategy<Value = toml::Value> {
         Just(V::Array(vec![V::Integer(1)])),
         Just(V::Table(toml::Table::new())),
     ]
-}
-
-#[derive(Clone, Debug)]
-enum Mutation {
-    /// Set the leaf with this index (modulo the count) to a value.
-    Set(usize, toml::Value),
-    /// Drop the leaf with this index.
-    Drop(usize),
-    /// Add an unknown key to the table with this index.
-    Unknown(usize),
-}
-
-fn mutation() -> impl Strategy<Value = Mutation> {
-    prop_oneof![
-        4 => (any::<usize>(), value()).prop_map(|(i, v)| Mutation::Set(i, v)),
-        1 => any::<usize>().prop_map(Mutation::Drop),
-        1 => any::<usize>().prop_map(Mutation::Unknown),
-    ]
-}
-
-/// Dotted paths of the leaves and of the tables (the root included), in file order.
-fn paths(
-    t: &toml::Table,
-    at: &[String],
-    leaves: &mut Vec<Vec<String>>,
-    tables: &mut Vec<Vec<String>>,
-) {
-    tables.push(at.to_vec());
-    for (k, v) in t {
-        let mut p = at.to_vec();
-        p.push(k.clone());
-        match v {
-            toml::Value::Table(inner) => paths(inner, &p, leaves, tables),
-            _ => leaves.push(p),
-        }
-    }
-}
-
-fn table_at<'a>(t: &'a mut toml::Table, path: &[String]) -> &'a mut toml::Table {
-    path.iter().fold(t, |t, k| {
-        t.get_mut(k).and_then(|v| v.as_table_mut()).unwrap()
-    })
-}
-
-fn apply(t: &mut toml::Table, m: &Mutation) {
-    let (mut leaves, mut tables) = (vec![], vec![]);
-    paths(t, &[], &mut leaves, &mut tables);
-    let leaf = |i: usize| {
-        leaves[i % leaves.len()]
-            .split_last()
-            .map(|(k, p)| (p.to_vec(), k.clone()))
-            .unwrap()
-    };
-    match m {
-        Mutation::Set(i, v) => {
-            let (parent, key) = leaf(*i);
-            table_at(t, &parent).insert(key, v.clone());
-        }
-        Mutation::Drop(i) => {
-            let (parent, key) = leaf(*i);
-            table_at(t, &parent).remove(&key);
-        }
-        Mutation::Unknown(i) => {
-            let p = &tables[i % tables.len()];
-            table_at(t, p).insert("fuzz_unknown_key".into(), toml::Value::Float(1.0));
-        }
-    }
 }
 
 fn sets() -> impl Strategy<Value = Vec<String>> {
@@ -293,7 +232,7 @@ proptest! {
     fn a_mutated_dem_case_is_a_one_line_error_naming_the_file_or_runs_to_finite_outputs(
         // Half the cases mutate the small case, the one that runs.
         file in prop_oneof![prop::sample::select(&FILES[..4]), Just(FILES[4])],
-        mutations in prop::collection::vec(mutation(), 0..3),
+        mutations in prop::collection::vec(mutation(value()), 0..3),
         sets in sets(),
     ) {
         if let Err(why) = check(file, &mutations, &sets) {
