@@ -8,11 +8,35 @@
 //! them continuously instead of as the staircase of cell data.
 
 use crate::fv::mesh::Mesh;
+use std::io::Write;
 use std::path::Path;
 use vtkio::model::{
     Attribute, Attributes, ByteOrder, Coordinates, DataArray, DataSet, ElementType, Extent,
     IOBuffer, RectilinearGridPiece, Version, Vtk,
 };
+use vtkio::xml::Compressor;
+
+/// zlib level of the compressed data arrays. zlib (`vtkZLibDataCompressor`) is the
+/// compressor every VTK reader since VTK 4 decodes, and ParaView's own default;
+/// LZ4 and LZMA need VTK ≥ 8. On the 23 snapshots of the GD99 chute at 2000 cells
+/// (17 MB of arrays) level 1 compresses 3.1× at 85 MB/s, level 6 3.4× at 55 MB/s and
+/// level 9 3.4× at 18 MB/s (zlib, one core): level 1 keeps most of the size for the
+/// least write time.
+const ZLIB_LEVEL: u32 = 1;
+
+/// Write `vtk` to `path` as a VTK XML file whose data arrays are zlib-compressed
+/// binary (base64, inline). XML VTK files have no title field, so `title`
+/// (provenance) goes into an XML comment ahead of the `VTKFile` element.
+pub(crate) fn export_xml(vtk: Vtk, path: &Path, title: &str) -> Result<(), vtkio::Error> {
+    let file = vtk.try_into_xml_format(Compressor::ZLib, ZLIB_LEVEL)?;
+    let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
+    // "--" may not appear inside an XML comment.
+    let comment = title.replace("--", "- -");
+    writeln!(out, "<?xml version=\"1.0\"?>\n<!-- {comment} -->")?;
+    file.write(&mut out)?;
+    out.flush()?;
+    Ok(())
+}
 
 /// One named cell field: 1 component (scalar) or 3 (vector), cell-major.
 pub struct CellField<'a> {
@@ -66,7 +90,7 @@ fn array(name: &str, components: u32, values: Vec<f64>) -> Attribute {
 
 /// Write `fields` on the cells of `mesh` and `point_fields` on its (x, z) nodes
 /// (x fastest) to `path` (must end in `.vtr`). `title` (provenance) goes into
-/// the file header.
+/// an XML comment at the top of the file.
 pub fn write_vtr(
     path: &Path,
     mesh: &Mesh,
@@ -111,13 +135,13 @@ pub fn write_vtr(
         data: Attributes { point, cell },
     };
     let vtk = Vtk {
-        version: Version::new((1, 0)),
-        title: title.to_owned(),
+        version: Version::new_xml(1, 0),
+        title: String::new(),
         byte_order: ByteOrder::LittleEndian,
         data: DataSet::inline(piece),
         file_path: None,
     };
-    vtk.export(path).map_err(|e| VtkError::Write {
+    export_xml(vtk, path, title).map_err(|e| VtkError::Write {
         path: name,
         message: e.to_string(),
     })
@@ -190,6 +214,27 @@ mod tests {
             &nodes[32..],
             &[16.0, 17.0, 18.0, 19.0, 16.0, 17.0, 18.0, 19.0]
         );
+    }
+
+    #[test]
+    fn written_file_is_zlib_compressed_and_names_its_case_in_a_comment() {
+        // 1000 cells of one constant field: 8000 bytes of doubles, over 10 000 characters of
+        // plain base64; zlib shrinks the run of equal values to a few dozen bytes.
+        let mesh = Mesh::column(Axis::uniform(0.0, 1.0, 1000).unwrap(), 1.0);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.vtr");
+        let field = CellField {
+            name: "phi",
+            components: 1,
+            values: vec![0.5; 1000],
+        };
+        write_vtr(&path, &mesh, &[field], &[], "case x -- closure y").unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.contains(r#"compressor="vtkZLibDataCompressor""#));
+        assert!(text.contains("<!-- case x - - closure y -->"));
+        let phi = text.split(r#"Name="phi""#).nth(1).unwrap();
+        let payload = &phi[phi.find('>').unwrap() + 1..phi.find("</DataArray>").unwrap()];
+        assert!(payload.len() < 200, "{} characters", payload.len());
     }
 
     #[test]

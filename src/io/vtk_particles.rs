@@ -1,6 +1,7 @@
 //! VTK XML unstructured-grid files of DEM particles (one vertex per particle), readable by
 //! ParaView; view them with the Point Gaussian representation scaled by `radius`.
 
+use crate::io::vtk_grid::export_xml;
 use nalgebra::SVector;
 use std::path::Path;
 use vtkio::model::{
@@ -24,7 +25,7 @@ fn as3<const D: usize>(v: &[SVector<f64, D>]) -> Vec<f64> {
         .collect()
 }
 
-/// Write `frame` to `path` (.vtu, binary, little endian).
+/// Write `frame` to `path` (.vtu, zlib-compressed binary, little endian).
 pub fn write_vtu<const D: usize>(path: &Path, frame: &ParticleFrame<'_, D>) -> anyhow::Result<()> {
     let n = frame.x.len() as u64;
     let point_data = vec![
@@ -41,8 +42,8 @@ pub fn write_vtu<const D: usize>(path: &Path, frame: &ParticleFrame<'_, D>) -> a
         Attribute::scalars("contacts", 1).with_data(frame.contacts.to_vec()),
     ];
     let vtk = Vtk {
-        version: Version::new((1, 0)),
-        title: String::from("granflow DEM particles"),
+        version: Version::new_xml(1, 0),
+        title: String::new(),
         byte_order: ByteOrder::LittleEndian,
         file_path: None,
         data: DataSet::inline(UnstructuredGridPiece {
@@ -60,7 +61,7 @@ pub fn write_vtu<const D: usize>(path: &Path, frame: &ParticleFrame<'_, D>) -> a
             },
         }),
     };
-    vtk.export(path)
+    export_xml(vtk, path, "granflow DEM particles")
         .map_err(|e| anyhow::anyhow!("{}: cannot write VTK file: {e}", path.display()))
 }
 
