@@ -18,11 +18,10 @@ use vtkio::xml::Compressor;
 
 /// zlib level of the compressed data arrays. zlib (`vtkZLibDataCompressor`) is the
 /// compressor every VTK reader since VTK 4 decodes, and ParaView's own default;
-/// LZ4 and LZMA need VTK ≥ 8. On the 23 snapshots of the GD99 chute at 2000 cells
-/// (17 MB of arrays) level 1 compresses 3.1× at 85 MB/s, level 6 3.4× at 55 MB/s and
-/// level 9 3.4× at 18 MB/s (zlib, one core): level 1 keeps most of the size for the
-/// least write time.
-const ZLIB_LEVEL: u32 = 1;
+/// LZ4 and LZMA need VTK ≥ 8. The output of the GD99 chute at 2000 cells (23 snapshots)
+/// takes 23.1 MB with plain binary arrays, 8.6 MB at level 1 and 7.1 MB at level 6, the
+/// run's time the same within the noise of this machine (zlib-rs backend, see Cargo.toml).
+const ZLIB_LEVEL: u32 = 6;
 
 /// Write `vtk` to `path` as a VTK XML file whose data arrays are zlib-compressed
 /// binary (base64, inline). XML VTK files have no title field, so `title`
