@@ -371,13 +371,7 @@ pub fn calibrate(
         .filter_map(|m| {
             let (i, j) = (index(&es, m.e), index(&mus, m.mu));
             let stack = KineticStack {
-                material: Material {
-                    e: m.e,
-                    mu: m.mu,
-                    d: 1.0,
-                    rho_s: 1.0,
-                    phi_max: None,
-                },
+                material: Material::scaled(m.e, m.mu),
                 radial: g0_model(phi_c[j], alpha[i][j], n, width),
                 restitution: RestitutionModel::Constant {},
                 ..seed_stack()
@@ -530,30 +524,13 @@ pub fn calibrate(
 
 /// The seed stack's fixed parts: GD99 with c* = 0, no dissipation length or friction.
 fn seed_stack() -> KineticStack {
-    use crate::closures::{
-        dissipation_length::DissipationLength,
-        frictional::FrictionalModel,
-        garzo_dufty::{CStar, GdOptions},
-        stress_ratio::StressRatioModel,
-    };
+    use crate::closures::garzo_dufty::{CStar, GdOptions};
     KineticStack {
-        name: "calibration".into(),
-        material: Material {
-            e: 1.0,
-            mu: 0.0,
-            d: 1.0,
-            rho_s: 1.0,
-            phi_max: None,
-        },
-        radial: RadialModel::CarnahanStarling {},
         gd: GdOptions {
             c_star: CStar::Zero,
             ..GdOptions::default()
         },
-        restitution: RestitutionModel::Constant {},
-        stress_ratio: StressRatioModel::None {},
-        dissipation_length: DissipationLength::None {},
-        frictional: FrictionalModel::None {},
+        ..KineticStack::garzo_dufty("calibration", Material::scaled(1.0, 0.0))
     }
 }
 

@@ -5,15 +5,9 @@
 
 use super::data::DemMeasurement;
 use crate::closures::calibrated::{interp, CalibratedSpec};
-use crate::closures::garzo_dufty::GdOptions;
 use crate::closures::kinetic_stack::KineticStack;
-use crate::closures::radial::RadialModel;
-use crate::closures::restitution::RestitutionModel;
 use crate::closures::simple_shear::at_phi;
-use crate::closures::{
-    dissipation_length::DissipationLength, frictional::FrictionalModel,
-    stress_ratio::StressRatioModel, Closure, Material,
-};
+use crate::closures::{Closure, Material};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::fmt::Write as _;
@@ -55,22 +49,7 @@ pub fn calibrated_at(spec: &CalibratedSpec, e: f64, mu: f64) -> Option<KineticSt
 /// Garzó–Dufty 1999 as published (Carnahan–Starling g0, c* of the homogeneous cooling
 /// state, e in every coefficient): `closures/garzo-dufty.toml`.
 pub fn gd99(e: f64) -> KineticStack {
-    KineticStack {
-        name: "GD99".into(),
-        material: Material {
-            e,
-            mu: 0.0,
-            d: 1.0,
-            rho_s: 1.0,
-            phi_max: None,
-        },
-        radial: RadialModel::CarnahanStarling {},
-        gd: GdOptions::default(),
-        restitution: RestitutionModel::Constant {},
-        stress_ratio: StressRatioModel::None {},
-        dissipation_length: DissipationLength::None {},
-        frictional: FrictionalModel::None {},
-    }
+    KineticStack::garzo_dufty("GD99", Material::scaled(e, 0.0))
 }
 
 fn predict(c: &dyn Closure, phi: f64) -> Option<Prediction> {

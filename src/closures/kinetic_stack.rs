@@ -37,6 +37,23 @@ pub struct StackCoefficients {
 }
 
 impl KineticStack {
+    /// Garzó–Dufty 1999 as published (`closures/garzo-dufty.toml`): Carnahan–Starling g0,
+    /// c* of the homogeneous cooling state, the material's e in every coefficient, no
+    /// correction, dissipation length or friction. The base that stacks in code start from
+    /// (`KineticStack { radial: …, ..KineticStack::garzo_dufty(name, material) }`).
+    pub fn garzo_dufty(name: &str, material: Material) -> Self {
+        Self {
+            name: name.into(),
+            material,
+            radial: RadialModel::CarnahanStarling {},
+            gd: GdOptions::default(),
+            restitution: RestitutionModel::Constant {},
+            stress_ratio: StressRatioModel::None {},
+            dissipation_length: DissipationLength::None {},
+            frictional: FrictionalModel::None {},
+        }
+    }
+
     /// Coefficients at solids fraction φ.
     pub fn coefficients(&self, phi: f64) -> StackCoefficients {
         let Material { e, mu, .. } = self.material;

@@ -76,6 +76,18 @@ pub struct Material {
 }
 
 impl Material {
+    /// Grains of restitution `e` and friction `mu` in units of their diameter and density
+    /// (d = ρ_s = 1), without a packing limit of their own: results in the scaled Θ*, p*.
+    pub fn scaled(e: f64, mu: f64) -> Self {
+        Self {
+            e,
+            mu,
+            d: 1.0,
+            rho_s: 1.0,
+            phi_max: None,
+        }
+    }
+
     /// Range-check the material (`c` names the `[material]` table).
     pub fn check(&self, c: &Checker) -> Result<(), InputError> {
         c.within("e", self.e, Interval::open_closed(0.0, 1.0))?;

@@ -313,33 +313,17 @@ mod tests {
     use super::*;
     use crate::closures::garzo_dufty::{CStar, GdOptions};
     use crate::closures::kinetic_stack::KineticStack;
-    use crate::closures::radial::RadialModel;
-    use crate::closures::{
-        dissipation_length::DissipationLength, frictional::FrictionalModel,
-        restitution::RestitutionModel, stress_ratio::StressRatioModel, Material,
-    };
+    use crate::closures::Material;
     use approx::assert_relative_eq;
     use std::f64::consts::PI;
 
     fn gd(c_star: CStar, e: f64) -> KineticStack {
         KineticStack {
-            name: "gd".into(),
-            material: Material {
-                e,
-                mu: 0.0,
-                d: 1.0,
-                rho_s: 1.0,
-                phi_max: None,
-            },
-            radial: RadialModel::CarnahanStarling {},
             gd: GdOptions {
                 c_star,
                 ..Default::default()
             },
-            restitution: RestitutionModel::Constant {},
-            stress_ratio: StressRatioModel::None {},
-            dissipation_length: DissipationLength::None {},
-            frictional: FrictionalModel::None {},
+            ..KineticStack::garzo_dufty("gd", Material::scaled(e, 0.0))
         }
     }
 
