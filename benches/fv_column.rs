@@ -7,7 +7,7 @@
 //! linear in cells (issue 8 item 10: µs per cell and iteration, last column).
 
 use granflow::cases::file::CaseFile;
-use granflow::cases::runner::{solve, Resume, Tracker};
+use granflow::cases::runner::{solve, Resume};
 use granflow::cases::setup::{self, CaseInput};
 use granflow::cases::summary::Status;
 use granflow::closures::load_closure;
@@ -70,17 +70,7 @@ fn main() {
             let repeats = if cells > 1600 { 1 } else { 5 };
             for _ in 0..repeats {
                 let t = Instant::now();
-                let start = Resume {
-                    state: problem.start(case.solver.start),
-                    at: Tracker {
-                        iteration: 0,
-                        pseudo_time: 0.0,
-                        dt: params.dt_initial,
-                        stage: 0,
-                        residual: f64::NAN,
-                    },
-                    history: Vec::new(),
-                };
+                let start = Resume::fresh(problem.start(case.solver.start), params.dt_initial);
                 let s = solve(
                     problem.as_ref(),
                     &params,

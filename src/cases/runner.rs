@@ -55,6 +55,23 @@ pub struct Resume {
     pub history: Vec<f64>,
 }
 
+impl Resume {
+    /// A solve from `state` at iteration 0, with the first pseudo-time step `dt`.
+    pub fn fresh(state: Vec<f64>, dt: f64) -> Self {
+        Self {
+            state,
+            at: Tracker {
+                iteration: 0,
+                pseudo_time: 0.0,
+                dt,
+                stage: 0,
+                residual: f64::NAN,
+            },
+            history: Vec::new(),
+        }
+    }
+}
+
 /// The result of [`solve`].
 #[derive(Clone, Debug)]
 pub struct Solution {
@@ -311,17 +328,7 @@ pub fn run_case(case_path: &Path, opts: &RunOptions) -> anyhow::Result<RunOutcom
     }
     let (start, previous) = match &opts.restart {
         None => (
-            Resume {
-                state: problem.start(case.solver.start),
-                at: Tracker {
-                    iteration: 0,
-                    pseudo_time: 0.0,
-                    dt: params.dt_initial,
-                    stage: 0,
-                    residual: f64::NAN,
-                },
-                history: Vec::new(),
-            },
+            Resume::fresh(problem.start(case.solver.start), params.dt_initial),
             None,
         ),
         Some(path) => {

@@ -56,14 +56,7 @@ impl Assembly {
         let lu = a
             .sp_lu()
             .map_err(|e| LinearError::Factor(format!("{e:?}")))?;
-        let rhs = faer::col::Col::from_fn(self.n, |i| b[i]);
-        let x = lu.solve(&rhs);
-        let out: Vec<f64> = (0..self.n).map(|i| x[i]).collect();
-        if out.iter().all(|v| v.is_finite()) {
-            Ok(out)
-        } else {
-            Err(LinearError::NonFinite)
-        }
+        finite_solution(&lu, b)
     }
 
     /// Factor A once for repeated solves (the pressure operator on a fixed mesh).
@@ -116,14 +109,7 @@ impl Assembly {
             .map_err(|e| LinearError::Build(format!("{e:?}")))?;
         let lu = Lu::try_new_with_symbolic(c.lu.clone(), a.as_ref())
             .map_err(|e| LinearError::Factor(format!("{e:?}")))?;
-        let rhs = faer::col::Col::from_fn(self.n, |i| b[i]);
-        let x = lu.solve(&rhs);
-        let out: Vec<f64> = (0..self.n).map(|i| x[i]).collect();
-        if out.iter().all(|v| v.is_finite()) {
-            Ok(out)
-        } else {
-            Err(LinearError::NonFinite)
-        }
+        finite_solution(&lu, b)
     }
 
     /// The matrix in compressed rows, duplicates summed (for iterative solvers).
@@ -299,6 +285,18 @@ impl Factored {
         } else {
             Err(LinearError::NonFinite)
         }
+    }
+}
+
+/// Solve `lu x = b` and refuse a non-finite solution (an overflowed or singular system).
+fn finite_solution(lu: &Lu<usize, f64>, b: &[f64]) -> Result<Vec<f64>, LinearError> {
+    let rhs = faer::col::Col::from_fn(b.len(), |i| b[i]);
+    let x = lu.solve(&rhs);
+    let out: Vec<f64> = (0..b.len()).map(|i| x[i]).collect();
+    if out.iter().all(|v| v.is_finite()) {
+        Ok(out)
+    } else {
+        Err(LinearError::NonFinite)
     }
 }
 
