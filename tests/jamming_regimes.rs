@@ -5,7 +5,7 @@
 
 use granflow::dem::rng::Rng;
 use granflow::jamming::hysteresis::loops;
-use granflow::jamming::oscillation::analyse_moduli;
+use granflow::jamming::oscillation::{analyse_moduli, packing_means};
 use granflow::jamming::table::{FlowRow, ModuliRow};
 
 const PHI_J: f64 = 0.84;
@@ -22,12 +22,45 @@ fn moduli(phi: f64, amplitude: f64, omega: f64, g: (f64, f64), rel_err: f64) -> 
         cycles: 2,
         pressure: 1.0,
         pressure_err: 0.0,
+        seed: 0,
         mu: 0.0,
         delta: 1.0,
         dimension: 2,
         n: 256,
         cpu_time_s: 0.0,
     }
+}
+
+#[test]
+fn a_point_run_on_three_packings_becomes_their_mean_with_the_larger_error() {
+    // G′ = 1, 2, 3 with 0.1 each: standard error of the mean sd/√3 = 1/√3 = 0.577 beats the
+    // combined own errors √3·0.1/3 = 0.058; G″ = 1.0, 1.01, 0.99 with 0.1 each: the scatter's
+    // 0.0058 loses to 0.058. A point run on one packing passes unchanged.
+    let mut rows: Vec<ModuliRow> = [(1.0, 1.0), (2.0, 1.01), (3.0, 0.99)]
+        .into_iter()
+        .enumerate()
+        .map(|(k, g)| ModuliRow {
+            seed: 15 + k as u64,
+            cpu_time_s: 1.0,
+            ..moduli(0.86, 1e-3, 0.1, g, 0.0)
+        })
+        .map(|r| ModuliRow {
+            g_storage_err: 0.1,
+            g_loss_err: 0.1,
+            ..r
+        })
+        .collect();
+    let single = moduli(0.88, 1e-3, 0.1, (5.0, 0.5), 0.02);
+    rows.push(single.clone());
+    let means = packing_means(&rows);
+    assert_eq!(means.len(), 2);
+    let m = &means[0];
+    assert!(
+        (m.g_storage - 2.0).abs() < 1e-12 && (m.g_storage_err - 1.0 / 3f64.sqrt()).abs() < 1e-12
+    );
+    assert!((m.g_loss - 1.0).abs() < 1e-12 && (m.g_loss_err - 0.1 / 3f64.sqrt()).abs() < 1e-12);
+    assert_eq!((m.seed, m.cpu_time_s), (15, 3.0));
+    assert_eq!(means[1], single);
 }
 
 /// 2 % multiplicative noise on every value, stated as the error bar.

@@ -149,7 +149,11 @@ pub fn parse_range(flag: &str, spec: &str) -> anyhow::Result<Vec<f64>> {
 }
 
 fn load(path: &Path, e: Option<f64>, mu: Option<f64>) -> anyhow::Result<ClosureFile> {
-    Ok(ClosureFile::load(path)?.with_material(e, mu)?)
+    let file = ClosureFile::load(path)?.with_material(e, mu)?;
+    if let Some(note) = file.interpolation_note() {
+        eprintln!("warning: {note}");
+    }
+    Ok(file)
 }
 
 fn solve(

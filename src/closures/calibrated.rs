@@ -289,7 +289,42 @@ fn interp2(es: &[f64], mus: &[f64], table: &[Vec<f64>], e: f64, mu: f64) -> f64 
     interp(es, &along_mu, e)
 }
 
+/// Closer to a grid line than this (in e or μ) counts as on it: the material's e and μ are
+/// typed by users, the lines are the sweep's decimal values.
+const ON_LINE: f64 = 1e-9;
+
 impl CalibratedSpec {
+    /// `None` when the material's (e, μ) lies on the grid's lines, where the DEM measured the
+    /// parameters; else a one-line note naming the lines it is interpolated between. Between
+    /// lines the closure is an interpolation, not a fit: a whole left-out μ line predicted
+    /// from its neighbours misses the criterion (validation/calibration/README.md, "Between
+    /// μ lines").
+    pub fn interpolation_note(&self) -> Option<String> {
+        let Material { e, mu, .. } = self.material;
+        let off = |axis: &[f64], x: f64, name: &str| {
+            if axis.iter().any(|&v| (v - x).abs() <= ON_LINE) {
+                return None;
+            }
+            let k = axis.partition_point(|&v| v < x).clamp(1, axis.len() - 1);
+            Some(format!(
+                "{name} = {} lies between the calibrated lines {name} = {} and {}",
+                compact(x),
+                compact(axis[k - 1]),
+                compact(axis[k])
+            ))
+        };
+        let parts: Vec<String> = [off(&self.grid.e, e, "e"), off(&self.grid.mu, mu, "μ")]
+            .into_iter()
+            .flatten()
+            .collect();
+        (!parts.is_empty()).then(|| {
+            format!(
+                "{}: the closure there is interpolated between DEM lines, not fitted to DEM data (validation/calibration/README.md, \"Between μ lines\")",
+                parts.join(", ")
+            )
+        })
+    }
+
     /// The ordinary kinetic-theory stack at the material's (e, μ).
     pub fn resolve(&self) -> KineticSpec {
         let Material { e, mu, .. } = self.material;

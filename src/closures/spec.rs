@@ -352,6 +352,17 @@ impl ClosureFile {
         Ok(self)
     }
 
+    /// A calibrated closure evaluated off its (e, μ) lines says so
+    /// ([`CalibratedSpec::interpolation_note`]); `None` for every other closure.
+    pub fn interpolation_note(&self) -> Option<String> {
+        match &self.spec {
+            ClosureSpec::Calibrated(c) => c
+                .interpolation_note()
+                .map(|n| format!("{}: {n}", self.path.display())),
+            _ => None,
+        }
+    }
+
     /// The closure's display name.
     pub fn name(&self) -> &str {
         match &self.spec {
@@ -398,7 +409,12 @@ impl ClosureFile {
     }
 }
 
-/// Read, validate and build the closure in `path`.
+/// Read, validate and build the closure in `path`; a calibrated closure evaluated between
+/// its (e, μ) lines says so on stderr ([`ClosureFile::interpolation_note`]).
 pub fn load_closure(path: &Path) -> Result<Box<dyn Closure>, InputError> {
-    Ok(ClosureFile::load(path)?.build())
+    let file = ClosureFile::load(path)?;
+    if let Some(note) = file.interpolation_note() {
+        eprintln!("warning: {note}");
+    }
+    Ok(file.build())
 }

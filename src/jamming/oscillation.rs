@@ -47,6 +47,7 @@ pub struct ModuliCollapse {
     pub seed_crossover: f64,
     /// Mean r² of the collapse ([`super::collapse::quality`]).
     pub quality: f64,
+    /// The points that take part (each the mean over its packings, [`packing_means`]).
     pub runs: usize,
     /// Bootstrap resamples fitted.
     pub resamples: usize,
@@ -67,6 +68,9 @@ pub struct ModuliAnalysis {
     /// G″/G′ at the smallest γ0 and ω of each φ.
     pub loss_tangent: Vec<(f64, f64)>,
     pub runs: usize,
+    /// Distinct (φ, γ0, ω): the fits' points, each the mean over its packings
+    /// ([`packing_means`]).
+    pub points: usize,
 }
 
 /// Smallest x = γ0/Δφ counted in the tail of h(x) (seed: h ∝ x^(−1/2) for x ≫ 1; below
@@ -160,9 +164,56 @@ fn half_drop(rows: &[&ModuliRow]) -> Option<f64> {
     })
 }
 
+/// The runs of a map reduced to one row per (φ, γ0, ω): a point run on several packings
+/// (the sweep's `seeds`) becomes the mean of its G′, G″ and P, each error the larger of the
+/// packings' standard error of the mean (their scatter, which the cycles of one packing do not
+/// sample) and the runs' own errors combined, √(Σσ²)/n; `seed` is the first packing's, `cycles`
+/// the fewest, `cpu_time_s` the sum. A point run once passes unchanged. Sorted by φ, γ0, ω.
+pub fn packing_means(rows: &[ModuliRow]) -> Vec<ModuliRow> {
+    let key = |r: &ModuliRow| (r.phi, r.amplitude, r.omega);
+    let mut sorted: Vec<&ModuliRow> = rows.iter().collect();
+    sorted.sort_by(|a, b| {
+        let (a, b) = (key(a), key(b));
+        a.0.total_cmp(&b.0)
+            .then(a.1.total_cmp(&b.1))
+            .then(a.2.total_cmp(&b.2))
+    });
+    sorted
+        .chunk_by(|a, b| key(a) == key(b))
+        .map(|runs| {
+            let mean = |m: Measure| {
+                let (v, e): (Vec<f64>, Vec<f64>) = runs.iter().map(|r| m(r)).unzip();
+                if v.len() == 1 {
+                    return (v[0], e[0]);
+                }
+                let (mean, sd) = mean_sd(&v);
+                let n = v.len() as f64;
+                let own = e.iter().map(|e| e * e).sum::<f64>().sqrt() / n;
+                (mean, (sd / n.sqrt()).max(own))
+            };
+            let (g_storage, g_storage_err) = mean(|r| (r.g_storage, r.g_storage_err));
+            let (g_loss, g_loss_err) = mean(|r| (r.g_loss, r.g_loss_err));
+            let (pressure, pressure_err) = mean(|r| (r.pressure, r.pressure_err));
+            ModuliRow {
+                g_storage,
+                g_storage_err,
+                g_loss,
+                g_loss_err,
+                pressure,
+                pressure_err,
+                cycles: runs.iter().map(|r| r.cycles).min().unwrap_or(0),
+                cpu_time_s: runs.iter().map(|r| r.cpu_time_s).sum(),
+                ..runs[0].clone()
+            }
+        })
+        .collect()
+}
+
 /// Fit the regimes (see the module notes), collapse errors from `samples` bootstrap
 /// resamples (generator `seed`).
-pub fn analyse_moduli(rows: &[ModuliRow], phi_j: f64, samples: usize, seed: u64) -> ModuliAnalysis {
+pub fn analyse_moduli(runs: &[ModuliRow], phi_j: f64, samples: usize, seed: u64) -> ModuliAnalysis {
+    let points = packing_means(runs);
+    let rows = points.as_slice();
     let mut fits = Vec::new();
     let (Some(g0), Some(w0)) = (
         rows.iter().map(|r| r.amplitude).reduce(f64::min),
@@ -176,6 +227,7 @@ pub fn analyse_moduli(rows: &[ModuliRow], phi_j: f64, samples: usize, seed: u64)
             yield_strain: vec![],
             loss_tangent: vec![],
             runs: 0,
+            points: 0,
         };
     };
     let small: Vec<&ModuliRow> = rows
@@ -323,20 +375,21 @@ pub fn analyse_moduli(rows: &[ModuliRow], phi_j: f64, samples: usize, seed: u64)
         large_amplitude,
         yield_strain,
         loss_tangent,
-        runs: rows.len(),
+        runs: runs.len(),
+        points: rows.len(),
     }
 }
 
 impl ModuliAnalysis {
     pub fn table(&self) -> String {
         let mut s = format!(
-            "oscillatory regimes: {} runs, Δφ = φ − φ_J with φ_J = {}\n",
-            self.runs, self.phi_j
+            "oscillatory regimes: {} runs at {} (φ, γ0, ω) points (a point's runs on several packings averaged), Δφ = φ − φ_J with φ_J = {}\n",
+            self.runs, self.points, self.phi_j
         );
         for f in &self.fits {
             let at = f.phi.map_or(String::new(), |p| format!(" (φ = {p})"));
             s += &format!(
-                "  {}{at}: exponent {:.3} ± {:.3} over {} runs (seed {})\n",
+                "  {}{at}: exponent {:.3} ± {:.3} over {} points (seed {})\n",
                 f.what, f.fit.exponent, f.fit.exponent_err, f.fit.points, f.seed_exponent
             );
         }
@@ -348,7 +401,7 @@ impl ModuliAnalysis {
             .flatten()
         {
             s += &format!(
-                "  collapse {}: p = {:.3} ± {:.3}, q = {:.3} ± {:.3} (seed {}, {}), quality {:.2}, {} runs, errors from {} bootstrap resamples\n",
+                "  collapse {}: p = {:.3} ± {:.3}, q = {:.3} ± {:.3} (seed {}, {}), quality {:.2}, {} points, errors from {} bootstrap resamples\n",
                 c.what,
                 c.exponent_phi,
                 c.exponent_phi_err,
@@ -374,8 +427,10 @@ impl ModuliAnalysis {
     }
 
     /// G′, G″ against γ0 (smallest ω) and against ω (smallest γ0), one curve per φ, and the
-    /// scaled large-amplitude panel G*/Δφ against ω/Δφ^(5/2).
-    pub fn figure(&self, rows: &[ModuliRow]) -> Figure {
+    /// scaled large-amplitude panel G*/Δφ against ω/Δφ^(5/2); the means over packings.
+    pub fn figure(&self, runs: &[ModuliRow]) -> Figure {
+        let points = packing_means(runs);
+        let rows = points.as_slice();
         let g0 = rows
             .iter()
             .map(|r| r.amplitude)

@@ -50,6 +50,9 @@ pub struct ModuliRow {
     pub cycles: usize,
     pub pressure: f64,
     pub pressure_err: f64,
+    /// The case's `seed` (its packing); tables written before the column existed read 0.
+    #[serde(default)]
+    pub seed: u64,
     pub mu: f64,
     pub delta: f64,
     pub dimension: usize,
@@ -143,6 +146,7 @@ pub fn moduli_row(case: &DemCase, rec: &RunRecord) -> Option<ModuliRow> {
         cycles: s.get("cycles_averaged")?.as_u64()? as usize,
         pressure: num(s, "p")?,
         pressure_err: num(s, "p_err")?,
+        seed: case.seed,
         mu: case.contact.mu,
         delta: delta_of(case),
         dimension: case.dimension,
