@@ -213,3 +213,45 @@ fn three_packings_give_the_critical_densities_with_error_bars() {
     assert!(r.hysteretic_phi.iter().any(|p| (p - 0.801).abs() < 1e-9));
     assert!(r.hysteretic_phi.iter().all(|p| (0.78..=0.82).contains(p)));
 }
+
+#[test]
+fn one_packings_bootstrap_error_matches_the_scatter_of_repeated_experiments() {
+    // One packing, solid at every φ: P = 50 (φ − φ_S)(1 + γ̇) with 5 % noise on each run.
+    // The bootstrap error of one data set must be the spread of φ_S over independent data
+    // sets (Efron & Tibshirani 1993, ch. 6): within a factor 2 of the standard deviation
+    // over 30 repetitions (the bootstrap's own scatter at 11 points is ≈ 20–30 %).
+    let phi_s = 0.79;
+    let mut rng = Rng::new(11);
+    let data = |rng: &mut Rng| {
+        let mut rows = Vec::new();
+        for k in 0..11 {
+            let phi = 0.80 + 0.005 * k as f64;
+            for branch in ["up", "down"] {
+                for rate in [0.01, 0.0316, 0.1] {
+                    let p = 50.0 * (phi - phi_s) * (1.0 + rate) * (0.05 * rng.normal()).exp();
+                    rows.push(flow(phi, 15, branch, rate, p));
+                }
+            }
+        }
+        rows
+    };
+    let one = loops(&data(&mut rng), 1.0, 200, 2);
+    let s = one.phi_s.expect("φ_S fitted");
+    assert!(one.phi_l.is_none());
+    let repeats: Vec<f64> = (0..30)
+        .map(|_| {
+            loops(&data(&mut rng), 1.0, 0, 2)
+                .phi_s
+                .expect("φ_S fitted")
+                .phi_c
+        })
+        .collect();
+    let m = repeats.iter().sum::<f64>() / 30.0;
+    let sd = (repeats.iter().map(|x| (x - m).powi(2)).sum::<f64>() / 29.0).sqrt();
+    assert!(
+        s.phi_c_err > 0.5 * sd && s.phi_c_err < 2.0 * sd,
+        "bootstrap {} against the repetitions' {sd}",
+        s.phi_c_err
+    );
+    assert!((m - phi_s).abs() < 3.0 * sd / 30f64.sqrt() + 1e-4, "{m}");
+}

@@ -435,8 +435,11 @@ fn draw_panel<DB: DrawingBackend>(
                         .draw_series(DashedLineSeries::new(pts, 6, 4, col.stroke_width(2)))
                         .map_err(|e| e.to_string())?
                         .label(label)
+                        // Dashed like the curve (6 on, 4 off), so the key matches the title.
                         .legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(1))
+                            EmptyElement::at((x, y))
+                                + PathElement::new(vec![(0, 0), (6, 0)], col.stroke_width(2))
+                                + PathElement::new(vec![(10, 0), (16, 0)], col.stroke_width(2))
                         });
                 }
             }

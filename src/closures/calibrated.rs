@@ -535,16 +535,22 @@ impl CalibratedSpec {
         self.set_all([(name, value)])
     }
 
-    /// Set several parameters by name, walking the list of slots once (the fit sets every
-    /// free parameter at every evaluation of its residuals).
+    /// Set several parameters by name, listing the slots once and finding each name by a
+    /// hash (the fit sets every free parameter at every evaluation of its residuals).
     pub fn set_all<'n>(
         &mut self,
         values: impl IntoIterator<Item = (&'n str, f64)>,
     ) -> Result<(), String> {
-        let mut slots = self.slots();
+        let (names, mut slots): (Vec<String>, Vec<&mut f64>) =
+            self.slots().into_iter().map(|(n, x, _)| (n, x)).unzip();
+        let index: std::collections::HashMap<&str, usize> = names
+            .iter()
+            .enumerate()
+            .map(|(k, n)| (n.as_str(), k))
+            .collect();
         for (name, value) in values {
-            match slots.iter_mut().find(|s| s.0 == name) {
-                Some((_, x, _)) => **x = value,
+            match index.get(name) {
+                Some(&k) => *slots[k] = value,
                 None => return Err(format!("no calibrated parameter named {name}")),
             }
         }

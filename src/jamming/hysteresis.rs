@@ -15,7 +15,7 @@
 //! diverging Bagnold coefficient over packings with different φ_L has no sharp minimum.
 //! The reported value is the mean over the packings fitted and its error the standard
 //! error of that mean; with one packing, the standard deviation over bootstrap resamples
-//! of its φ (Efron & Tibshirani 1993, ch. 6).
+//! of its points, one per φ (Efron & Tibshirani 1993, ch. 6).
 
 use super::analysis::{fixed_exponent_fit, BranchFit};
 use super::fit::mean_sd;
@@ -110,101 +110,102 @@ fn loop_keys(rows: &[FlowRow]) -> Vec<(f64, u64)> {
     k
 }
 
-/// The fits of φ_S (solid ends) and φ_L (liquid ends), where there are enough φ.
-type CriticalFits = (Option<BranchFit>, Option<BranchFit>);
-
-/// φ_S and φ_L of a set of branch ends: one value per loop and state (the branch with the
-/// larger value when both end in the same state).
-fn critical_fits(ends: &[&BranchEnd], delta: f64) -> CriticalFits {
-    let per_loop = |solid: bool| -> Vec<(f64, f64)> {
-        let mut v: Vec<(f64, u64, f64)> = Vec::new();
-        for e in ends.iter().filter(|e| e.solid == solid) {
-            let y = if solid {
-                e.pressure
-            } else {
-                e.pressure / (e.rate * e.rate)
-            };
-            match v.iter_mut().find(|p| p.0 == e.phi && p.1 == e.seed) {
-                Some(p) => p.2 = p.2.max(y),
-                None => v.push((e.phi, e.seed, y)),
-            }
-        }
-        v.into_iter().map(|(phi, _, y)| (phi, y)).collect()
-    };
-    // Three distinct φ at least: repeated packings of one φ do not fix a power law's origin.
-    let fit = |pts: Vec<(f64, f64)>, e: f64, solid: bool| {
-        let phis = distinct(pts.iter().map(|p| p.0));
-        if phis.len() < 3 {
-            return None;
-        }
-        if solid {
-            fixed_exponent_fit(&pts, e, phis[0] - 0.2, phis[0] - 1e-4)
-        } else {
-            let hi = phis[phis.len() - 1];
-            fixed_exponent_fit(&pts, e, hi + 1e-4, hi + 0.2)
-        }
-    };
-    (
-        fit(per_loop(true), delta, true),
-        fit(per_loop(false), -4.0, false),
-    )
+/// The state a critical density is fitted on: φ_S on the solid ends, φ_L on the liquid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum State {
+    Solid,
+    Liquid,
 }
 
-/// The critical density of each packing (`pick` chooses φ_S or φ_L of [`critical_fits`])
-/// and their mean; with one packing the error comes from `samples` bootstrap resamples of
-/// its φ (generator `rng`).
+/// The points of a critical-density fit: one per loop that ends in `state` (the branch
+/// with the larger value when both do), P for solid ends, P/γ̇² for liquid ends.
+fn loop_points(ends: &[&BranchEnd], state: State) -> Vec<(f64, f64)> {
+    let solid = state == State::Solid;
+    let mut v: Vec<(f64, u64, f64)> = Vec::new();
+    for e in ends.iter().filter(|e| e.solid == solid) {
+        let y = if solid {
+            e.pressure
+        } else {
+            e.pressure / (e.rate * e.rate)
+        };
+        match v.iter_mut().find(|p| p.0 == e.phi && p.1 == e.seed) {
+            Some(p) => p.2 = p.2.max(y),
+            None => v.push((e.phi, e.seed, y)),
+        }
+    }
+    v.into_iter().map(|(phi, _, y)| (phi, y)).collect()
+}
+
+/// φ_S (P = A (φ − φ_S)^Δ) or φ_L (P/γ̇² = A (φ_L − φ)^−4) of `pts`; `None` below three
+/// distinct φ: repeated packings of one φ do not fix a power law's origin.
+fn critical_fit(pts: &[(f64, f64)], delta: f64, state: State) -> Option<BranchFit> {
+    let phis = distinct(pts.iter().map(|p| p.0));
+    if phis.len() < 3 {
+        return None;
+    }
+    match state {
+        State::Solid => fixed_exponent_fit(pts, delta, phis[0] - 0.2, phis[0] - 1e-4),
+        State::Liquid => {
+            let hi = phis[phis.len() - 1];
+            fixed_exponent_fit(pts, -4.0, hi + 1e-4, hi + 0.2)
+        }
+    }
+}
+
+/// The critical density of `state` for each packing and their mean; with one packing the
+/// error is the standard deviation over `samples` bootstrap resamples of its points (drawn
+/// with replacement, a point drawn twice counting twice; generator `rng`).
 fn critical(
     ends: &[BranchEnd],
     delta: f64,
-    pick: fn(CriticalFits) -> Option<BranchFit>,
+    state: State,
     samples: usize,
     rng: &mut Rng,
 ) -> Option<Critical> {
     let mut seeds: Vec<u64> = ends.iter().map(|e| e.seed).collect();
     seeds.sort_unstable();
     seeds.dedup();
-    let packings: Vec<(u64, BranchFit)> = seeds
+    let points: Vec<(u64, Vec<(f64, f64)>)> = seeds
         .iter()
-        .filter_map(|&s| {
+        .map(|&s| {
             let own: Vec<&BranchEnd> = ends.iter().filter(|e| e.seed == s).collect();
-            pick(critical_fits(&own, delta)).map(|f| (s, f))
+            (s, loop_points(&own, state))
         })
         .collect();
-    let values: Vec<f64> = packings.iter().map(|p| p.1.phi_c).collect();
-    let (mean, sd) = match values.len() {
+    // (index into `points`, fit) of the packings with enough φ in `state`.
+    let fitted: Vec<(usize, BranchFit)> = points
+        .iter()
+        .enumerate()
+        .filter_map(|(k, (_, pts))| critical_fit(pts, delta, state).map(|f| (k, f)))
+        .collect();
+    let values: Vec<f64> = fitted.iter().map(|p| p.1.phi_c).collect();
+    let (mean, err) = match values.len() {
         0 => return None,
-        1 => (values[0], f64::NAN),
+        1 => {
+            let pts = &points[fitted[0].0].1;
+            let boot: Vec<f64> = (0..samples)
+                .filter_map(|_| {
+                    let drawn: Vec<(f64, f64)> =
+                        (0..pts.len()).map(|_| pts[rng.index(pts.len())]).collect();
+                    critical_fit(&drawn, delta, state).map(|f| f.phi_c)
+                })
+                .collect();
+            let err = if boot.len() >= 2 {
+                mean_sd(&boot).1
+            } else {
+                f64::NAN
+            };
+            (values[0], err)
+        }
         n => {
             let (m, sd) = mean_sd(&values);
             (m, sd / (n as f64).sqrt())
         }
     };
-    let err = if packings.len() > 1 {
-        sd
-    } else {
-        let own: Vec<&BranchEnd> = ends.iter().filter(|e| e.seed == packings[0].0).collect();
-        let phis = distinct(own.iter().map(|e| e.phi));
-        let boot: Vec<f64> = (0..samples)
-            .filter_map(|_| {
-                let drawn: Vec<&BranchEnd> = (0..phis.len())
-                    .flat_map(|_| {
-                        let phi = phis[rng.index(phis.len())];
-                        own.iter().copied().filter(move |e| e.phi == phi)
-                    })
-                    .collect();
-                pick(critical_fits(&drawn, delta)).map(|f| f.phi_c)
-            })
-            .collect();
-        if boot.len() >= 2 {
-            mean_sd(&boot).1
-        } else {
-            f64::NAN
-        }
-    };
     Some(Critical {
         phi_c: mean,
         phi_c_err: err,
-        packings,
+        packings: fitted.into_iter().map(|(k, f)| (points[k].0, f)).collect(),
     })
 }
 
@@ -239,8 +240,8 @@ pub fn loops(rows: &[FlowRow], delta: f64, samples: usize, seed: u64) -> Loops {
         .map(|e| e.phi)
         .reduce(f64::max);
     let mut rng = Rng::new(seed);
-    let phi_s = critical(&ends, delta, |f| f.0, samples, &mut rng);
-    let phi_l = critical(&ends, delta, |f| f.1, samples, &mut rng);
+    let phi_s = critical(&ends, delta, State::Solid, samples, &mut rng);
+    let phi_l = critical(&ends, delta, State::Liquid, samples, &mut rng);
     Loops {
         loops: keys.len(),
         hysteretic_phi,
@@ -390,7 +391,12 @@ impl Loops {
                 })
                 .collect()
         };
-        let rate = self.ends.first().map_or(0.0, |e| e.rate);
+        // Each branch ends at its own lowest rate; name them all, not the first end's.
+        let rate = match distinct(self.ends.iter().map(|e| e.rate)).as_slice() {
+            [] => "–".to_owned(),
+            [r] => format!("{r:e}"),
+            [lo, .., hi] => format!("{lo:e} … {hi:e} (each branch's lowest)"),
+        };
         let mut slope = series(&|e| e.slope);
         let (lo, hi) = self
             .ends
@@ -405,12 +411,12 @@ impl Loops {
         });
         Figure {
             title: format!(
-                "Frictional phase diagram (Δ = {}): state at the lowest rate γ̇ = {rate:e}",
+                "Frictional phase diagram (Δ = {}): state at the lowest rate γ̇ = {rate}",
                 self.delta
             ),
             panels: vec![
                 Panel {
-                    title: format!("pressure at γ̇ = {rate:e}"),
+                    title: format!("pressure at γ̇ = {rate}"),
                     x_label: "packing fraction φ".into(),
                     y_label: "P".into(),
                     series: series(&|e| e.pressure),
