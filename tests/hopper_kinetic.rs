@@ -120,3 +120,35 @@ fn a_closure_without_an_energy_equation_or_a_fill_above_its_limit_is_refused() {
         "{e}"
     );
 }
+
+#[test]
+fn a_discharge_frozen_at_a_finite_pressure_phi_limit_stops_with_an_arrest_message() {
+    // The seed's Chialvo–Sundaresan stack (φ limit 0.587, where its linearised g0 keeps the
+    // pressure finite) lets 0.6 % of the fill out; then a corner cell reaches the limit and
+    // the grid-wide φ correction freezes (validation/hopper/README.md, "Kinetic-theory silo"):
+    // the rate falls by 12 decades within 0.001 s. The run must stop there with a one-line
+    // error that says why, not run on to its stop time and report "no steady rate".
+    let dir = tempfile::tempdir().unwrap();
+    let cs = format!(
+        "closure=\"{}\"",
+        repo("closures/chialvo-sundaresan.toml").display()
+    );
+    let o = tiny(
+        dir.path(),
+        &[
+            &cs,
+            "closure_overrides.material.phi_max=0.587",
+            "hopper.kinetic.fill_phi=0.55",
+        ],
+    )
+    .unwrap();
+    let e = o.failure.expect("the run stops with an error");
+    assert!(
+        e.contains("the discharge has arrested with 99.")
+            && e.contains("sits at φ = 0.5870, the closure's limit 0.5870")
+            && !e.contains('\n'),
+        "{e}"
+    );
+    // It stopped at the arrest (t ≈ 0.0106 s), not at the stop time 0.1 s.
+    assert!(o.summary.time_s < 0.02, "{}", o.summary.time_s);
+}

@@ -81,6 +81,16 @@ pub const MIN_ORIFICE_CELLS: usize = 2;
 /// fraction of its peak (the residual creep of the stagnant zones is far below it).
 pub const EMPTY_RATE_FRACTION: f64 = 1e-3;
 
+/// A discharge has arrested — not a finished run: the closure or the solver holds the fill
+/// — when a step's rate falls below this fraction of the peak while more than
+/// [`ARREST_MASS_FRACTION`] of the fill is still in the container. Six decades: a flowing
+/// silo's rate fluctuates by tens of per cent, and the residual creep of stagnant zones
+/// ([`COULOMB_REGULARISATION`]) only matters once the bulk has left.
+pub const ARREST_RATE_FRACTION: f64 = 1e-6;
+/// Above this fraction of the fill left, a vanishing rate is an arrest (below it, the end of
+/// a discharge whose stagnant zones stay behind: `stop.empty`).
+pub const ARREST_MASS_FRACTION: f64 = 0.5;
+
 /// How far a length may be from a whole number of cells (relative), for the
 /// orifice and the height to be resolved exactly rather than silently rounded.
 const WHOLE_CELLS_TOLERANCE: f64 = 1e-6;
@@ -491,11 +501,34 @@ impl HopperProblem<'_> {
     }
 }
 
+/// A discharge that stopped with most of its fill in the container ([`ARREST_RATE_FRACTION`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Arrest {
+    pub rate: f64,
+    pub peak: f64,
+    /// Fraction of the initial mass still in the container.
+    pub left: f64,
+}
+
+impl Arrest {
+    /// The one-line message of the run's error; `why` is what the problem can say about
+    /// its state (empty when nothing more is known).
+    pub fn message(&self, unit: &str, why: &str) -> String {
+        format!(
+            "the discharge has arrested with {:.1} % of the fill in the container: the rate fell to {:.3e} {unit}/s, below {ARREST_RATE_FRACTION:e} of its peak {:.3e}{why}; the last state is kept",
+            100.0 * self.left,
+            self.rate,
+            self.peak
+        )
+    }
+}
+
 /// Book an accepted discharge step into `at` (whose state the caller has packed):
 /// the time, the mass in the container, the discharged mass `out` and the peak
 /// rate; show it to `observe`; and say whether the run ends here (stopped by the
 /// observer, `stop.mass_left` reached, or `stop.empty`'s rate below
-/// [`EMPTY_RATE_FRACTION`] of the peak). The μ(I) and kinetic hoppers share it.
+/// [`EMPTY_RATE_FRACTION`] of the peak) or has arrested ([`Arrest`], an error of the
+/// run). The μ(I) and kinetic hoppers share it.
 pub(crate) fn book_step(
     at: &mut Moment,
     time: f64,
@@ -504,7 +537,7 @@ pub(crate) fn book_step(
     sample: &StepSample,
     stop: &HopperStop,
     observe: &mut dyn FnMut(&Moment, &StepSample) -> ControlFlow<()>,
-) -> Option<Ended> {
+) -> Result<Option<Ended>, Arrest> {
     at.time = time;
     at.steps += 1;
     at.last_dt = Some(sample.dt);
@@ -512,18 +545,26 @@ pub(crate) fn book_step(
     at.discharged += out;
     at.peak_rate = at.peak_rate.max(sample.rate);
     if observe(at, sample).is_break() {
-        return Some(Ended::Stopped);
+        return Ok(Some(Ended::Stopped));
     }
     if stop
         .mass_left
         .is_some_and(|f| at.mass <= f * at.initial_mass)
     {
-        return Some(Ended::MassLeft);
+        return Ok(Some(Ended::MassLeft));
+    }
+    let left = at.mass / at.initial_mass;
+    if sample.rate < ARREST_RATE_FRACTION * at.peak_rate && left > ARREST_MASS_FRACTION {
+        return Err(Arrest {
+            rate: sample.rate,
+            peak: at.peak_rate,
+            left,
+        });
     }
     if stop.empty && sample.rate < EMPTY_RATE_FRACTION * at.peak_rate {
-        return Some(Ended::Empty);
+        return Ok(Some(Ended::Empty));
     }
-    None
+    Ok(None)
 }
 
 impl Transient for HopperProblem<'_> {
@@ -602,8 +643,15 @@ impl Transient for HopperProblem<'_> {
                 courant: step.courant,
             };
             let mass = per_volume * run.material_volume();
-            if let Some(end) = book_step(at, run.time, mass, out, &sample, &stop, observe) {
-                return Ok(end);
+            match book_step(at, run.time, mass, out, &sample, &stop, observe) {
+                Ok(Some(end)) => return Ok(end),
+                Ok(None) => {}
+                Err(arrest) => {
+                    return Err(TransientError::Step {
+                        time: run.time,
+                        message: arrest.message(self.mass_unit(), ""),
+                    })
+                }
             }
         }
     }

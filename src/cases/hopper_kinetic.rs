@@ -62,6 +62,10 @@ const DT_FIRST: f64 = 1e-5;
 /// Largest step [s]: 1/20 of that free-fall time, so a step never jumps the
 /// orifice's start-up.
 const DT_MAX: f64 = 1e-3;
+/// A cell this close to the closure's φ limit (relative) counts as at it in an arrest's
+/// message: the φ correction keeps cells a margin below the limit
+/// (compressible.rs's `PHI_LIMIT_MARGIN`), so this is looser than that margin.
+const AT_LIMIT: f64 = 0.999;
 /// Smallest step a failing step may be cut to [s].
 const DT_MIN: f64 = 1e-9;
 /// Outer iterations per step and their tolerance (relative change of φ, Θ and u):
@@ -282,6 +286,30 @@ impl KineticHopper<'_> {
 
     /// The state of a vector of this problem (the runner checks a checkpoint's
     /// length against [`Transient::unknowns`] before it gets here).
+    /// What the kinetic state says of an arrest. A container cell at the closure's φ limit
+    /// freezes the φ correction — one factor for the whole grid, so that it conserves mass
+    /// (compressible.rs) — once the flow pushes that cell further, which a pressure that stays
+    /// finite at the limit allows (the seed stack's linearised g0 without a diverging
+    /// frictional pressure: validation/hopper/README.md). Otherwise: the densest φ and the
+    /// hottest Θ against the orifice's kinetic scale g D.
+    fn arrest_state(&self, state: &KineticFields) -> String {
+        let m = &self.mesh;
+        let inside = (self.bin.container_start()..m.cells()).filter(|&c| m.mask()[c]);
+        let (phi, theta) = inside.fold((0.0f64, 0.0f64), |(p, t), c| {
+            (p.max(state.flow.phi[c]), t.max(state.theta[c]))
+        });
+        let limit = self.closure.phi_limit();
+        if phi >= AT_LIMIT * limit {
+            return format!(
+                ": a cell of the container sits at φ = {phi:.4}, the closure's limit {limit:.4}, where its pressure stays finite (no divergence keeps φ below it), and the φ correction, one factor for the whole grid so that mass is conserved, cannot move while that cell is pushed further"
+            );
+        }
+        format!(
+            " (in the container φ ≤ {phi:.4}, the closure's limit {limit:.4}; Θ ≤ {theta:.2e} m²/s², {:.1e} of g D)",
+            theta / (self.spec.gravity * self.spec.orifice)
+        )
+    }
+
     fn unpack(&self, x: &[f64]) -> KineticFields {
         let (nu, n) = (self.velocity_unknowns(), self.mesh.cells());
         KineticFields {
@@ -395,8 +423,15 @@ impl Transient for KineticHopper<'_> {
                 courant: step.courant,
             };
             let mass = per_volume * run.container_volume(&state);
-            if let Some(end) = book_step(at, run.time, mass, out, &sample, &stop, observe) {
-                return Ok(end);
+            match book_step(at, run.time, mass, out, &sample, &stop, observe) {
+                Ok(Some(end)) => return Ok(end),
+                Ok(None) => {}
+                Err(arrest) => {
+                    return Err(TransientError::Step {
+                        time: run.time,
+                        message: arrest.message(self.mass_unit(), &self.arrest_state(&state)),
+                    })
+                }
             }
         }
     }
