@@ -375,17 +375,20 @@ fn shear_out_into_a_missing_folder_is_created_and_an_unwritable_one_named() {
 fn a_calibrated_closure_off_its_mu_lines_warns_that_it_is_interpolated() {
     // The shipped calibration's lines include μ = 0.3 and 0.5 and nothing between them
     // (validation/calibration/sweep.toml): μ = 0.4 is an interpolation, μ = 0.3 a fitted line.
-    let c = "closures/calibrated/granflow-dem.toml";
-    let off = granflow(&[
-        "closure",
-        "shear",
-        "--closure",
-        c,
-        "--phi",
-        "0.3",
-        "--mu",
-        "0.4",
-    ]);
+    let at = |mu: &str| {
+        let c = "closures/calibrated/granflow-dem.toml";
+        granflow(&[
+            "closure",
+            "shear",
+            "--closure",
+            c,
+            "--phi",
+            "0.3",
+            "--mu",
+            mu,
+        ])
+    };
+    let off = at("0.4");
     assert!(
         off.status.success(),
         "{}",
@@ -397,16 +400,7 @@ fn a_calibrated_closure_off_its_mu_lines_warns_that_it_is_interpolated() {
             && err.contains("μ = 0.4 lies between the calibrated lines μ = 0.3 and 0.5"),
         "{err}"
     );
-    let on = granflow(&[
-        "closure",
-        "shear",
-        "--closure",
-        c,
-        "--phi",
-        "0.3",
-        "--mu",
-        "0.3",
-    ]);
+    let on = at("0.3");
     assert!(on.status.success());
     assert!(!String::from_utf8_lossy(&on.stderr).contains("warning"));
 }

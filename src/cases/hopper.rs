@@ -523,21 +523,30 @@ impl Arrest {
     }
 }
 
+/// An accepted discharge step: its end time, the mass in the container after it and the
+/// mass `out` that left during it.
+pub(crate) struct Accepted {
+    pub time: f64,
+    pub mass: f64,
+    pub out: f64,
+}
+
 /// Book an accepted discharge step into `at` (whose state the caller has packed):
-/// the time, the mass in the container, the discharged mass `out` and the peak
-/// rate; show it to `observe`; and say whether the run ends here (stopped by the
-/// observer, `stop.mass_left` reached, or `stop.empty`'s rate below
-/// [`EMPTY_RATE_FRACTION`] of the peak) or has arrested ([`Arrest`], an error of the
-/// run). The μ(I) and kinetic hoppers share it.
+/// the time, the mass in the container, the discharged mass and the peak rate; show
+/// it to `observe`; and say whether the run ends here (stopped by the observer,
+/// `stop.mass_left` reached, or `stop.empty`'s rate below [`EMPTY_RATE_FRACTION`] of
+/// the peak) or has arrested ([`Arrest`]: an error of the run, whose message adds what
+/// `why` says of the state). The μ(I) and kinetic hoppers share it.
 pub(crate) fn book_step(
     at: &mut Moment,
-    time: f64,
-    mass: f64,
-    out: f64,
+    step: Accepted,
     sample: &StepSample,
-    stop: &HopperStop,
+    spec: &HopperSpec,
     observe: &mut dyn FnMut(&Moment, &StepSample) -> ControlFlow<()>,
-) -> Result<Option<Ended>, Arrest> {
+    why: impl FnOnce() -> String,
+) -> Result<Option<Ended>, TransientError> {
+    let Accepted { time, mass, out } = step;
+    let stop = &spec.stop;
     at.time = time;
     at.steps += 1;
     at.last_dt = Some(sample.dt);
@@ -555,10 +564,14 @@ pub(crate) fn book_step(
     }
     let left = at.mass / at.initial_mass;
     if sample.rate < ARREST_RATE_FRACTION * at.peak_rate && left > ARREST_MASS_FRACTION {
-        return Err(Arrest {
+        let arrest = Arrest {
             rate: sample.rate,
             peak: at.peak_rate,
             left,
+        };
+        return Err(TransientError::Step {
+            time,
+            message: arrest.message(spec.geometry.mass_unit(), &why()),
         });
     }
     if stop.empty && sample.rate < EMPTY_RATE_FRACTION * at.peak_rate {
@@ -642,16 +655,14 @@ impl Transient for HopperProblem<'_> {
                 rate: out / step.dt,
                 courant: step.courant,
             };
-            let mass = per_volume * run.material_volume();
-            match book_step(at, run.time, mass, out, &sample, &stop, observe) {
-                Ok(Some(end)) => return Ok(end),
-                Ok(None) => {}
-                Err(arrest) => {
-                    return Err(TransientError::Step {
-                        time: run.time,
-                        message: arrest.message(self.mass_unit(), ""),
-                    })
-                }
+            let step = Accepted {
+                time: run.time,
+                mass: per_volume * run.material_volume(),
+                out,
+            };
+            let booked = book_step(at, step, &sample, self.spec, observe, String::new);
+            if let Some(end) = booked? {
+                return Ok(end);
             }
         }
     }

@@ -23,7 +23,7 @@
 
 use crate::cases::file::check_key;
 use crate::cases::grid_fields::GridFields;
-use crate::cases::hopper::{book_step, HopperGeometry, HopperSpec, HopperWall, Layout};
+use crate::cases::hopper::{book_step, Accepted, HopperGeometry, HopperSpec, HopperWall, Layout};
 use crate::cases::summary::HopperSummary;
 use crate::cases::transient::{Ended, Moment, StepSample, Transient, TransientError};
 use crate::closures::{Closure, ClosureKind, LocalState};
@@ -422,16 +422,14 @@ impl Transient for KineticHopper<'_> {
                 rate: out / step.dt,
                 courant: step.courant,
             };
-            let mass = per_volume * run.container_volume(&state);
-            match book_step(at, run.time, mass, out, &sample, &stop, observe) {
-                Ok(Some(end)) => return Ok(end),
-                Ok(None) => {}
-                Err(arrest) => {
-                    return Err(TransientError::Step {
-                        time: run.time,
-                        message: arrest.message(self.mass_unit(), &self.arrest_state(&state)),
-                    })
-                }
+            let step = Accepted {
+                time: run.time,
+                mass: per_volume * run.container_volume(&state),
+                out,
+            };
+            let why = || self.arrest_state(&state);
+            if let Some(end) = book_step(at, step, &sample, self.spec, observe, why)? {
+                return Ok(end);
             }
         }
     }
