@@ -4,8 +4,9 @@
 //! parameters are functions of the normal restitution e and the friction μ fitted to
 //! granflow's own DEM shear cell (`granflow calibrate fit`).
 //!
-//! The μ- and e-dependent parameters are tables on the sweep's grid, interpolated linearly
-//! (in μ, and in e for α(e, μ)): the grid points are where the DEM measured them, and no
+//! The μ- and e-dependent parameters are tables on the sweep's grid, interpolated by a
+//! monotone cubic in μ and linearly in e (two values; [`interp`]): the grid points are where
+//! the DEM measured them, and no
 //! published functional form spans φ_c(μ) or η_s(μ) from μ = 0 to 1 (Chialvo, Sun &
 //! Sundaresan, PRE 85, 021305 (2012), tabulate them). A closure at the material's (e, μ) is a
 //! plain [`KineticSpec`] ([`CalibratedSpec::resolve`]), so `--e` and `--mu` move along the
@@ -270,20 +271,17 @@ pub struct ParameterRecord {
     pub stderr: f64,
 }
 
-/// Piecewise-linear interpolation of `ys` over increasing `xs` at `x` ∈ [xs₀, xs_last]
-/// (a single point is a constant).
+/// Interpolation of `ys` over increasing `xs` at `x` ∈ [xs₀, xs_last]: the monotone cubic of
+/// [`super::pchip::eval_between`] (a single point is a constant, two a straight line). Not
+/// linear: between the μ lines the tables curve — φ_c(μ) falls by 0.08 from μ = 0 to 0.1 and
+/// by 0.03 from 0.1 to 1, the friction loss peaks near μ = 0.3 — and a μ line left out of the
+/// fit is predicted better by the C¹ shape-preserving cubic through its neighbours
+/// (validation/calibration/README.md, "Between μ lines"). Exact at the lines either way.
 pub fn interp(xs: &[f64], ys: &[f64], x: f64) -> f64 {
-    let k = xs
-        .partition_point(|&v| v <= x)
-        .clamp(1, xs.len().max(2) - 1);
-    if xs.len() < 2 {
-        return ys[0];
-    }
-    let t = (x - xs[k - 1]) / (xs[k] - xs[k - 1]);
-    ys[k - 1] + t * (ys[k] - ys[k - 1])
+    super::pchip::eval_between(xs, ys, x)
 }
 
-/// Bilinear interpolation of `table[i][j]` over (`es[i]`, `mus[j]`).
+/// Interpolation of `table[i][j]` over (`es[i]`, `mus[j]`): along μ per e, then along e.
 fn interp2(es: &[f64], mus: &[f64], table: &[Vec<f64>], e: f64, mu: f64) -> f64 {
     let along_mu: Vec<f64> = table.iter().map(|row| interp(mus, row, mu)).collect();
     interp(es, &along_mu, e)
@@ -680,12 +678,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn interpolation_is_exact_at_nodes_and_linear_between() {
+    fn interpolation_is_exact_at_nodes_monotone_between_and_bilinear_on_two_by_two() {
         let (xs, ys) = ([0.0, 0.1, 0.5], [0.64, 0.62, 0.58]);
         assert_eq!(interp(&xs, &ys, 0.1), 0.62);
         assert_eq!(interp(&xs, &ys, 0.5), 0.58);
-        assert!((interp(&xs, &ys, 0.3) - 0.60).abs() < 1e-15);
+        // Monotone data stay monotone and inside each interval's values (shape preserving).
+        let v: Vec<f64> = (0..=50).map(|k| interp(&xs, &ys, 0.01 * k as f64)).collect();
+        assert!(v.windows(2).all(|w| w[1] <= w[0]));
+        assert!((0.58..=0.62).contains(&interp(&xs, &ys, 0.3)));
         assert_eq!(interp(&[0.7], &[2.0], 0.7), 2.0);
+        // Two values per axis (the e axis of the shipped grid): the bilinear interpolant.
         let t = vec![vec![1.0, 2.0], vec![3.0, 4.0]];
         assert!((interp2(&[0.7, 0.9], &[0.0, 1.0], &t, 0.8, 0.5) - 2.5).abs() < 1e-14);
     }

@@ -78,8 +78,54 @@ pub fn eval(xs: &[f64], ys: &[f64], x: f64) -> (f64, f64) {
     let Some((k, t)) = interval(xs, x) else {
         return (held(xs, ys, x), 0.0);
     };
+    hermite(xs, ys, k, t, slope(xs, ys, k).0, slope(xs, ys, k + 1).0)
+}
+
+/// The end slope of Moler's `pchip` (*Numerical Computing with MATLAB*, ch. 3; SciPy's
+/// `PchipInterpolator`): the one-sided three-point estimate from the end interval (width
+/// `h0`, secant `s0`) and the next (`h1`, `s1`), zero where its sign is not the end
+/// secant's, and at most 3 s0 where the data turn in the next interval (the Fritsch–Carlson
+/// monotonicity region).
+fn end_slope(h0: f64, h1: f64, s0: f64, s1: f64) -> f64 {
+    let d = ((2.0 * h0 + h1) * s0 - h0 * s1) / (h0 + h1);
+    if s0 == 0.0 || d.signum() != s0.signum() {
+        0.0
+    } else if s0.signum() != s1.signum() && d.abs() > 3.0 * s0.abs() {
+        3.0 * s0
+    } else {
+        d
+    }
+}
+
+/// P(x) of a table read only between its knots (the μ axis of a calibrated closure, where
+/// an (e, μ) outside the grid is an input error): the interior slopes of [`eval`], but end
+/// slopes from the data ([`end_slope`]) instead of zero, so that the first and last
+/// intervals follow the trend of the next one (φ_c(μ) falls steeply from μ = 0); two knots
+/// give the straight line, one a constant. Outside the knots: the nearest end value.
+pub fn eval_between(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    let n = xs.len();
+    let Some((k, t)) = interval(xs, x) else {
+        return held(xs, ys, x);
+    };
+    let secant = |j: usize| (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j]);
+    let at = |j: usize| match (j, n) {
+        (_, 2) => secant(0),
+        (0, _) => end_slope(xs[1] - xs[0], xs[2] - xs[1], secant(0), secant(1)),
+        (j, _) if j == n - 1 => end_slope(
+            xs[n - 1] - xs[n - 2],
+            xs[n - 2] - xs[n - 3],
+            secant(n - 2),
+            secant(n - 3),
+        ),
+        (j, _) => slope(xs, ys, j).0,
+    };
+    hermite(xs, ys, k, t, at(k), at(k + 1)).0
+}
+
+/// The cubic Hermite interpolant on [x_k, x_{k+1}] with end slopes `d0`, `d1`, at position
+/// `t` ∈ [0, 1): (value, derivative in x).
+fn hermite(xs: &[f64], ys: &[f64], k: usize, t: f64, d0: f64, d1: f64) -> (f64, f64) {
     let h = xs[k + 1] - xs[k];
-    let (d0, d1) = (slope(xs, ys, k).0, slope(xs, ys, k + 1).0);
     let (t2, t3) = (t * t, t * t * t);
     // Cubic Hermite basis on [0, 1] and its derivative in t.
     let (h00, h10, h01, h11) = (
@@ -160,6 +206,31 @@ mod tests {
             assert!((left - right).abs() < 1e-5, "{x}: {left} | {right}");
         }
         assert!(eval(&XS, &YS, XS[0] + 1e-9).1.abs() < 1e-5);
+    }
+
+    #[test]
+    fn read_between_its_knots_a_table_keeps_the_end_trend_and_the_interior_cubic() {
+        // Interior intervals: the same cubic as `eval`. End intervals: the end slope of
+        // Moler's pchipend, here for the first interval h0 = 0.05, h1 = 0.2, secants −1 and
+        // −0.5: d = ((0.1 + 0.2)(−1) − 0.05(−0.5))/0.25 = −1.1 (same sign, no turn: kept), so
+        // at t = ½ the Hermite value is ½(y0 + y1) + h0 (d0 − d1)/8 with d1 the interior
+        // slope at 0.1.
+        for x in [0.2, 0.35, 0.47] {
+            assert!((eval_between(&XS, &YS, x) - eval(&XS, &YS, x).0).abs() < 1e-15, "{x}");
+        }
+        for (x, y) in XS.iter().zip(YS) {
+            assert!((eval_between(&XS, &YS, *x) - y).abs() < 1e-15, "{x}");
+        }
+        let d1 = slope(&XS, &YS, 1).0;
+        let mid = 0.5 * (YS[0] + YS[1]) + 0.05 * (-1.1 - d1) / 8.0;
+        assert!((eval_between(&XS, &YS, 0.075) - mid).abs() < 1e-14);
+        // Two knots: the straight line; outside: the end values.
+        assert!((eval_between(&[0.0, 1.0], &[1.0, 3.0], 0.25) - 1.5).abs() < 1e-15);
+        assert_eq!(eval_between(&XS, &YS, 0.7), 1.25);
+        // The end slope is limited: a turn in the next interval caps it at 3 s0, and a
+        // sign change zeroes it.
+        assert_eq!(end_slope(1.0, 1.0, 1.0, -10.0), 3.0);
+        assert_eq!(end_slope(1.0, 1.0, 1.0, 4.0), 0.0);
     }
 
     #[test]
