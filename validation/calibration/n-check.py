@@ -2,7 +2,10 @@
 """The N-check of issue 12: N = 4000 (n-check/dem-data.csv) against the sweep's N = 2000
 (dem-data.csv) at the same (e, μ, φ): the difference of Θ*, p*, τ/p in units of the combined
 standard error of the two window averages (pass: |difference| ≤ 2σ), as a Markdown table.
-    python3 validation/calibration/n-check.py > validation/calibration/n-check.md   (run.sh)"""
+With a folder argument, both sizes come from that folder's dataset (n-check-long/: N = 2000
+and 4000 over the same longer window).
+    python3 validation/calibration/n-check.py > validation/calibration/n-check.md   (run.sh)
+    python3 validation/calibration/n-check.py n-check-long > validation/calibration/n-check-long.md"""
 import csv
 import sys, math, os
 
@@ -14,7 +17,11 @@ def rows(name):
         return list(csv.DictReader(l for l in f if not l.startswith('#')))
 
 
-big, small = rows('n-check/dem-data.csv'), rows('dem-data.csv')
+if len(sys.argv) > 1:
+    both = rows(os.path.join(sys.argv[1], 'dem-data.csv'))
+    big, small = [r for r in both if r['n'] == '4000'], both
+else:
+    big, small = rows('n-check/dem-data.csv'), rows('dem-data.csv')
 print("| e | μ | φ | quantity | N = 2000 | N = 4000 | difference | / σ | steady (2000, 4000) |")
 print("|---|---|---|---|---|---|---|---|---|")
 for b in big:
@@ -22,7 +29,7 @@ for b in big:
               and abs(float(r['phi']) - float(b['phi'])) < 1e-6 and r['n'] == '2000'), None)
     if s is None:
         sys.stderr.write(f"n-check.py: no N = 2000 run at e = {b['e']}, mu = {b['mu']}, "
-                         f"phi = {b['phi']} in dem-data.csv; skipped\n")
+                         f"phi = {b['phi']} in the N = 2000 dataset; skipped\n")
         continue
     for q in ['theta_star', 'p_star', 'stress_ratio']:
         m1, e1, m2, e2 = (float(s[q]), float(s[q + '_err']), float(b[q]), float(b[q + '_err']))

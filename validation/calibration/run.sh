@@ -7,8 +7,8 @@
 #      beside the seed's 1.5 μ e^(−3μ));
 #   2. cross-validation (fit without the left-out points, predict them; each acceptance table
 #      has the "left out" row): form-cross-validation.toml (φ = 0.4 on every line and six
-#      interior points) → cross-validation/; form-cross-validation-mu.toml (the whole μ = 0.3
-#      column, predicted by the interpolation between μ = 0.2 and 0.5) → cross-validation-mu/;
+#      interior points) → cross-validation/; each interior μ line in turn, predicted by the
+#      interpolation through its neighbours → cross-validation-mu-<μ>/ and between-lines.md;
 #   3. the chute and Couette cases with the calibrated closure beside GD99 (`granflow compare`)
 #      → compare/<case>/compare.{csv,json,svg};
 #   4. the dilute finding (dilute-usf.py: DEM beside GD99 and the Grad solution of USF), and
@@ -29,9 +29,32 @@ closure=closures/calibrated/granflow-dem.toml
 # their reports are kept, which name them by this fixed path.
 cv=out/calibration
 mkdir -p $cv
-for name in cross-validation cross-validation-mu; do
-    "$g" calibrate fit "$data" --form $here/form-$name.toml --out $cv/$name.toml --report $here/$name
+"$g" calibrate fit "$data" --form $here/form-cross-validation.toml --out $cv/cross-validation.toml \
+    --report $here/cross-validation
+# Between μ lines: every interior μ line of the sweep (both e, every φ) left out in turn and
+# predicted by the closure's interpolation through its neighbours (form.toml otherwise; the
+# generated forms live in out/, their reports here), then the "left out" rows side by side.
+between=$here/between-lines.md
+{
+    echo "Each interior μ line left out of the fit (form.toml otherwise) and predicted by the"
+    echo "interpolation through its neighbours: largest |relative error| in % over its points"
+    echo "with φ ≤ φ_c(μ) − 0.02 (criterion Θ*, p* ≤ 5, τ/p ≤ 3). Written by run.sh."
+    echo
+    echo "| μ left out | neighbours | points | Θ* | p* | τ/p | passes |"
+    echo "|---|---|---|---|---|---|---|"
+} > $between
+mus=(0 0.05 0.1 0.15 0.2 0.3 0.4 0.5 0.7 1)
+for k in $(seq 1 $((${#mus[@]} - 2))); do
+    mu=${mus[$k]}
+    form=$cv/form-cross-validation-mu-$mu.toml
+    printf 'extends = "../../%s/form.toml"\nname = "granflow DEM calibration, cross-validation (μ = %s left out)"\n\n[data]\nleave_out_mu = [%s]\n' \
+        "$here" "$mu" "$mu" > $form
+    "$g" calibrate fit "$data" --form $form --out $cv/cross-validation-mu-$mu.toml \
+        --report $here/cross-validation-mu-$mu
+    grep '^| left out' $here/cross-validation-mu-$mu/acceptance.md |
+        sed "s/^| left out (cross-validation) /| $mu | ${mus[$((k - 1))]}, ${mus[$((k + 1))]} /" >> $between
 done
+cat $between
 
 # The cases with the calibrated closure beside the closure they ship with (GD99 with the
 # friction the case needs) and plain GD99, at the case's restitution (e = 0.9) and μ = 0
@@ -48,5 +71,8 @@ run cases/shear-cell/couette-gravity.toml --closure $closure --closure closures/
 
 # The N-check (N = 4000 against the sweep's 2000), once its runs are there (n-check.toml).
 if [ -f $here/n-check/dem-data.csv ]; then python3 $here/n-check.py > $here/n-check.md; fi
+if [ -f $here/n-check-long/dem-data.csv ]; then
+    python3 $here/n-check.py n-check-long > $here/n-check-long.md
+fi
 python3 $here/dilute-usf.py $here/runs "$g" > $here/dilute-usf.md
 cat $here/dilute-usf.md
