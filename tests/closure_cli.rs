@@ -373,8 +373,8 @@ fn shear_out_into_a_missing_folder_is_created_and_an_unwritable_one_named() {
 
 #[test]
 fn a_calibrated_closure_off_its_mu_lines_warns_that_it_is_interpolated() {
-    // The shipped calibration's lines include μ = 0.3 and 0.5 and nothing between them
-    // (validation/calibration/sweep.toml): μ = 0.4 is an interpolation, μ = 0.3 a fitted line.
+    // The shipped calibration's lines include μ = 0.4 and 0.5 and nothing between them
+    // (validation/calibration/sweep.toml): μ = 0.45 is an interpolation, μ = 0.4 a fitted line.
     let at = |mu: &str| {
         let c = "closures/calibrated/granflow-dem.toml";
         granflow(&[
@@ -388,7 +388,7 @@ fn a_calibrated_closure_off_its_mu_lines_warns_that_it_is_interpolated() {
             mu,
         ])
     };
-    let off = at("0.4");
+    let off = at("0.45");
     assert!(
         off.status.success(),
         "{}",
@@ -397,10 +397,10 @@ fn a_calibrated_closure_off_its_mu_lines_warns_that_it_is_interpolated() {
     let err = String::from_utf8_lossy(&off.stderr);
     assert!(
         err.contains("warning:")
-            && err.contains("μ = 0.4 lies between the calibrated lines μ = 0.3 and 0.5"),
+            && err.contains("μ = 0.45 lies between the calibrated lines μ = 0.4 and 0.5"),
         "{err}"
     );
-    let on = at("0.3");
+    let on = at("0.4");
     assert!(on.status.success());
     assert!(!String::from_utf8_lossy(&on.stderr).contains("warning"));
 }

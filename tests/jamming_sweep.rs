@@ -165,4 +165,69 @@ fn seeds_run_every_point_once_per_packing_and_the_base_seed_keeps_its_hash() {
         })
         .collect();
     assert!(w.windows(2).all(|p| p[0] >= p[1]), "{w:?}");
+    // One measured period gives G′, G″ without an error, so no table row: refused up front.
+    let short = ["cycles=3".to_owned(), "transient_cycles=2".to_owned()];
+    let e = load_oscillation(&dir.join("jamming-oscillate-2d.toml"), &short)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("cycles") && e.contains("transient_cycles + 2 = 4") && !e.contains('\n'),
+        "{e}"
+    );
+}
+
+#[test]
+fn an_oscillatory_folder_without_its_time_series_is_still_analysed_as_in_a_fresh_clone() {
+    // A committed sweep folder keeps run.json and moduli.csv, not the runs' timeseries.csv
+    // (.gitignore): the analysis must come from the table, and only the Lissajous figure,
+    // drawn from the time series, is left out.
+    let tmp = tempfile::tempdir().unwrap();
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/dem/jamming-flow-2d.toml");
+    let sweep = tmp.path().join("oscillate.toml");
+    std::fs::write(
+        &sweep,
+        format!(
+            "base = {base:?}\nthreads = 2\nphi = [0.86, 0.90]\namplitude = [1.0e-3, 1.0e-1]\nomega = [0.1]\ncycles = 3\ntransient_cycles = 1\nsamples_per_cycle = 32\n[set]\nparticles.n = 64\npacking.growth_steps = 4000\npacking.relax_steps = 1000\n"
+        ),
+    )
+    .unwrap();
+    let out = tmp.path().join("out");
+    let o = out.display().to_string();
+    granflow(&[
+        "jamming",
+        "oscillate",
+        &sweep.display().to_string(),
+        "--out",
+        &o,
+    ]);
+    let args = [
+        "jamming",
+        "analyse",
+        &o,
+        "--phi-j",
+        "0.8398",
+        "--bootstrap",
+        "8",
+    ];
+    granflow(&args);
+    let with_series = std::fs::read_to_string(out.join("analysis.json")).unwrap();
+    assert!(out.join("lissajous.svg").exists());
+    std::fs::remove_file(out.join("lissajous.svg")).unwrap();
+    let mut removed = 0;
+    for run in std::fs::read_dir(out.join("runs")).unwrap() {
+        let ts = run.unwrap().path().join("timeseries.csv");
+        if ts.exists() {
+            std::fs::remove_file(ts).unwrap();
+            removed += 1;
+        }
+    }
+    assert_eq!(removed, 4);
+    let again = granflow(&args);
+    let log = String::from_utf8_lossy(&again.stderr);
+    assert!(log.contains("lissajous.svg not drawn"), "{log}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("analysis.json")).unwrap(),
+        with_series
+    );
+    assert!(out.join("moduli.svg").exists() && !out.join("lissajous.svg").exists());
 }

@@ -191,8 +191,9 @@ struct PanelSpec {
     y_label: &'static str,
     log_x: bool,
     log_y: bool,
-    /// Where the legend sits (clear of the data).
-    legend: SeriesLabelPosition,
+    /// Where the legend sits, clear of the data; one panel carries it (the colours are
+    /// the same on all four, and ten μ lines' keys on every panel hid the dense end).
+    legend: Option<SeriesLabelPosition>,
     /// (x, y, err) of a DEM point.
     dem: fn(&DemMeasurement) -> (f64, f64, f64),
     /// (x, y) of a prediction at φ.
@@ -206,7 +207,7 @@ const PANELS: [PanelSpec; 4] = [
         y_label: "Θ*",
         log_x: false,
         log_y: true,
-        legend: SeriesLabelPosition::UpperRight,
+        legend: None,
         dem: |m| (m.phi.mean, m.theta_star.mean, m.theta_star.err),
         model: |phi, p| (phi, p.theta_star),
     },
@@ -216,7 +217,7 @@ const PANELS: [PanelSpec; 4] = [
         y_label: "p*",
         log_x: false,
         log_y: true,
-        legend: SeriesLabelPosition::UpperMiddle,
+        legend: Some(SeriesLabelPosition::UpperLeft),
         dem: |m| (m.phi.mean, m.p_star.mean, m.p_star.err),
         model: |phi, p| (phi, p.p_star),
     },
@@ -226,7 +227,7 @@ const PANELS: [PanelSpec; 4] = [
         y_label: "τ/p",
         log_x: false,
         log_y: false,
-        legend: SeriesLabelPosition::LowerRight,
+        legend: None,
         dem: |m| (m.phi.mean, m.stress_ratio.mean, m.stress_ratio.err),
         model: |phi, p| (phi, p.stress_ratio),
     },
@@ -236,7 +237,7 @@ const PANELS: [PanelSpec; 4] = [
         y_label: "τ/p",
         log_x: true,
         log_y: false,
-        legend: SeriesLabelPosition::LowerRight,
+        legend: None,
         dem: |m| {
             (
                 m.inertial_number.mean,
@@ -460,14 +461,16 @@ fn draw_panel<DB: DrawingBackend>(
                     .draw_series([Circle::new((x, y), 3, col.filled())])
                     .map_err(|e| e.to_string())?;
             }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 12))
-                .position(panel.legend.clone())
-                .draw()
-                .map_err(|e| e.to_string())?;
+            if let Some(position) = panel.legend.clone() {
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .label_font(("sans-serif", 12))
+                    .position(position)
+                    .draw()
+                    .map_err(|e| e.to_string())?;
+            }
         }};
     }
     match (panel.log_x, panel.log_y) {

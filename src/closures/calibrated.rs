@@ -683,7 +683,9 @@ mod tests {
         assert_eq!(interp(&xs, &ys, 0.1), 0.62);
         assert_eq!(interp(&xs, &ys, 0.5), 0.58);
         // Monotone data stay monotone and inside each interval's values (shape preserving).
-        let v: Vec<f64> = (0..=50).map(|k| interp(&xs, &ys, 0.01 * k as f64)).collect();
+        let v: Vec<f64> = (0..=50)
+            .map(|k| interp(&xs, &ys, 0.01 * k as f64))
+            .collect();
         assert!(v.windows(2).all(|w| w[1] <= w[0]));
         assert!((0.58..=0.62).contains(&interp(&xs, &ys, 0.3)));
         assert_eq!(interp(&[0.7], &[2.0], 0.7), 2.0);

@@ -216,7 +216,10 @@ mod tests {
         // at t = ½ the Hermite value is ½(y0 + y1) + h0 (d0 − d1)/8 with d1 the interior
         // slope at 0.1.
         for x in [0.2, 0.35, 0.47] {
-            assert!((eval_between(&XS, &YS, x) - eval(&XS, &YS, x).0).abs() < 1e-15, "{x}");
+            assert!(
+                (eval_between(&XS, &YS, x) - eval(&XS, &YS, x).0).abs() < 1e-15,
+                "{x}"
+            );
         }
         for (x, y) in XS.iter().zip(YS) {
             assert!((eval_between(&XS, &YS, *x) - y).abs() < 1e-15, "{x}");

@@ -555,13 +555,18 @@ const MAX_LOOPS: usize = 8;
 
 /// (σ − ⟨σ⟩)/γ0 against γ/γ0 over the last whole cycle of each oscillatory run under `runs`
 /// (at most [`MAX_LOOPS`], spread over the runs in hash order): an ellipse of slope G′ and
-/// width ∝ G″ in the linear regime.
-pub fn lissajous_figure(runs: &Path) -> anyhow::Result<Figure> {
+/// width ∝ G″ in the linear regime. Only runs that still hold their `timeseries.csv` are
+/// drawn (a committed folder keeps the run records, not the time series); `None` when none
+/// does.
+pub fn lissajous_figure(runs: &Path) -> anyhow::Result<Option<Figure>> {
     let mut dirs: Vec<_> = std::fs::read_dir(runs)
         .map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", runs.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| RunRecord::read(p).is_some())
+        .filter(|p| p.join("timeseries.csv").is_file() && RunRecord::read(p).is_some())
         .collect();
+    if dirs.is_empty() {
+        return Ok(None);
+    }
     dirs.sort();
     let stride = dirs.len().div_ceil(MAX_LOOPS).max(1);
     let mut series = Vec::new();
@@ -595,7 +600,7 @@ pub fn lissajous_figure(runs: &Path) -> anyhow::Result<Figure> {
             y: keep.iter().map(|&k| (s[k] - mean) / g0).collect(),
         });
     }
-    Ok(Figure {
+    Ok(Some(Figure {
         title: "Lissajous loops, last cycle".into(),
         panels: vec![Panel {
             title: "(σ − ⟨σ⟩)/γ0 against γ/γ0".into(),
@@ -607,5 +612,5 @@ pub fn lissajous_figure(runs: &Path) -> anyhow::Result<Figure> {
             window: None,
         }],
         notes: vec![],
-    })
+    }))
 }

@@ -391,11 +391,15 @@ fn oscillatory(a: &AnalyseArgs, rows: &[ModuliRow]) -> anyhow::Result<()> {
     let (_, dim) = common_delta(rows.iter().map(|r| (r.delta, r.dimension)), &path)?;
     let phi_j = a.phi_j.unwrap_or_else(|| literature_phi_j(dim));
     let res: ModuliAnalysis = analyse_moduli(rows, phi_j, a.bootstrap, BOOTSTRAP_SEED);
-    let loops = lissajous_figure(&a.dirs[0].join("runs"))?;
-    emit(
-        a,
-        &res,
-        &res.table(),
-        &[("moduli", res.figure(rows)), ("lissajous", loops)],
-    )
+    let runs = a.dirs[0].join("runs");
+    let mut figures = vec![("moduli", res.figure(rows))];
+    match lissajous_figure(&runs)? {
+        Some(loops) => figures.push(("lissajous", loops)),
+        None => eprintln!(
+            "note: lissajous.svg not drawn: no run under {} keeps its timeseries.csv (not \
+             committed; the sweep regenerates them)",
+            runs.display()
+        ),
+    }
+    emit(a, &res, &res.table(), &figures)
 }

@@ -349,14 +349,16 @@ pub fn load_oscillation(path: &Path, sets: &[String]) -> Result<Grid, InputError
     let (c, f): (Common, OscillationGrid) = read_file(path, sets)?;
     nonempty(path, "amplitude", &f.amplitude)?;
     nonempty(path, "omega", &f.omega)?;
-    if f.cycles < 2 || f.transient_cycles >= f.cycles {
+    // G′, G″ are averaged over the measured periods and their errors come from the
+    // period-to-period scatter: one measured period gives no error and no table row.
+    if f.cycles < f.transient_cycles.saturating_add(2) {
         return Err(range(
             path,
             "cycles",
             f.cycles,
             &format!(
-                "at least 2 and more than transient_cycles = {}",
-                f.transient_cycles
+                "at least transient_cycles + 2 = {} (two measured periods)",
+                u64::from(f.transient_cycles) + 2
             ),
         ));
     }

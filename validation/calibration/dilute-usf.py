@@ -124,4 +124,5 @@ for i, (e, pts) in enumerate(sorted(series.items())):
     svg.append(f'<text x="{L + 12}" y="{T + 20 + 18 * i}" fill="{c}">e = {e}: DEM/GD99 (dots, ±1σ); dilute Grad/NS = {g:.3f} (◀ at φ → 0)</text>')
 svg.append("</svg>")
 open(os.path.join(here, "dilute-usf.svg"), "w").write("\n".join(svg) + "\n")
-print(f"\nwrote {os.path.join(here, 'dilute-usf.svg')}")
+# The table on stdout is dilute-usf.md (run.sh); the file note goes to stderr.
+print(f"wrote {os.path.join(here, 'dilute-usf.svg')}", file=sys.stderr)
