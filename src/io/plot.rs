@@ -365,7 +365,12 @@ fn tick(v: f64, span: f64) -> String {
     let v = if v.abs() < 1e-9 * span.abs() { 0.0 } else { v };
     let a = v.abs();
     if a != 0.0 && !(1e-3..1e4).contains(&a) {
-        format!("{v:e}")
+        // Log-axis ticks are 10^k computed in floating point (9.999999999999999e-6): four
+        // significant digits, trailing zeros dropped, give 1e-5.
+        let t = format!("{v:.3e}");
+        let (mantissa, exponent) = t.split_once('e').unwrap_or((&t, "0"));
+        let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+        format!("{mantissa}e{exponent}")
     } else {
         // Ticks are round numbers; 4 significant digits drop float noise (0.30000000000000004).
         let t = format!("{v:.4}");
@@ -740,6 +745,9 @@ mod tests {
         assert_eq!(split_at_reversals(&[(0, 0), (10, 0), (20, 5)]).len(), 1);
         assert_eq!(tick(-1.1102230246251565e-16, 1.0), "0");
         assert_eq!(tick(1e6, 1e6), "1e6");
+        // A log axis's 10^-5 as floating point computes it.
+        assert_eq!(tick(9.999999999999999e-6, 1.0), "1e-5");
+        assert_eq!(tick(2.5e-5, 1.0), "2.5e-5");
         assert_eq!(tick(0.30000000000000004, 1.0), "0.3");
     }
 

@@ -164,6 +164,11 @@ pub fn theory(delta: f64) -> [Scaling; 3] {
 /// Bounds of the search: φ_J within the data's φ range; y in (0.1, 8), a in (0.5, 8).
 const Y_RANGE: (f64, f64) = (0.1, 8.0);
 const A_RANGE: (f64, f64) = (0.5, 8.0);
+/// Bounds of both exponents when φ_J is held ([`fit_exponents`], the oscillatory
+/// collapses): [0, 8]. A bound at 0.5, as [`A_RANGE`] has for the flow crossover (≈ 2 there),
+/// clipped the quasi-static crossover q of the N = 256 maps at exactly 0.5
+/// (validation/jamming/README.md §2c); 0 is the limit of no scaling at all.
+pub const HELD_RANGE: (f64, f64) = (0.0, 8.0);
 
 /// Fit the joint collapse of S, P, T (`data[q]`), starting from `start` when given (the
 /// bootstrap starts from the full fit) or else from a scan of φ_J at the theory's
@@ -275,8 +280,8 @@ pub fn fit_exponents(
             .map(|s| quality(s, phi_j, x[0], x[1], opts).0)
             .sum()
     };
-    let lo = [Y_RANGE.0, A_RANGE.0];
-    let hi = [Y_RANGE.1, A_RANGE.1];
+    let lo = [HELD_RANGE.0; 2];
+    let hi = [HELD_RANGE.1; 2];
     let x0 = [start.exponent_phi, start.crossover];
     let (x, v) = nelder_mead(&objective, &x0, &[0.3, 0.5], &lo, &hi, 2000, 1e-9);
     let (x, v) = match nelder_mead(&objective, &x, &[0.1, 0.15], &lo, &hi, 2000, 1e-9) {

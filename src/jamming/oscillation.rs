@@ -13,7 +13,7 @@
 //! The collapses are [`super::collapse::fit_exponents`] with φ_J held; their errors are the
 //! standard deviations over bootstrap resamples of the runs that take part.
 
-use super::collapse::{fit_exponents, CollapseOptions, Point, Scaling};
+use super::collapse::{fit_exponents, CollapseOptions, Point, Scaling, HELD_RANGE};
 use super::fit::{mean_sd, power_law, PowerLaw};
 use super::table::{distinct, log_panel, ModuliRow};
 use crate::dem::rng::Rng;
@@ -51,6 +51,15 @@ pub struct ModuliCollapse {
     pub runs: usize,
     /// Bootstrap resamples fitted.
     pub resamples: usize,
+}
+
+impl ModuliCollapse {
+    /// Whether p or q sits on a bound of [`HELD_RANGE`] (the optimum is then outside it).
+    pub fn at_bound(&self) -> bool {
+        [self.exponent_phi, self.crossover]
+            .iter()
+            .any(|&v| v <= HELD_RANGE.0 + 1e-9 || v >= HELD_RANGE.1 - 1e-9)
+    }
 }
 
 /// The regimes found in a moduli table.
@@ -401,7 +410,7 @@ impl ModuliAnalysis {
             .flatten()
         {
             s += &format!(
-                "  collapse {}: p = {:.3} ± {:.3}, q = {:.3} ± {:.3} (seed {}, {}), quality {:.2}, {} points, errors from {} bootstrap resamples\n",
+                "  collapse {}: p = {:.3} ± {:.3}, q = {:.3} ± {:.3} (seed {}, {}), quality {:.2}, {} points, errors from {} bootstrap resamples{}\n",
                 c.what,
                 c.exponent_phi,
                 c.exponent_phi_err,
@@ -411,7 +420,12 @@ impl ModuliAnalysis {
                 c.seed_crossover,
                 c.quality,
                 c.runs,
-                c.resamples
+                c.resamples,
+                if c.at_bound() {
+                    "; at the bound of the search [0, 8]: not a fitted value"
+                } else {
+                    ""
+                }
             );
         }
         for (phi, g) in &self.yield_strain {
@@ -559,6 +573,9 @@ const MAX_LOOPS: usize = 8;
 /// drawn (a committed folder keeps the run records, not the time series); `None` when none
 /// does.
 pub fn lissajous_figure(runs: &Path) -> anyhow::Result<Option<Figure>> {
+    if !runs.is_dir() {
+        return Ok(None);
+    }
     let mut dirs: Vec<_> = std::fs::read_dir(runs)
         .map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", runs.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
