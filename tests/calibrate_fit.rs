@@ -307,3 +307,35 @@ fn a_form_that_extends_another_takes_its_keys_and_overrides_them_by_table() {
     let msg = load_form(&missing).unwrap_err().to_string();
     assert!(msg.contains("nowhere.toml"), "{msg}");
 }
+
+#[test]
+fn a_form_holds_named_stress_ratio_parameters_and_refuses_a_name_its_form_lacks() {
+    // `stress_ratio.hold` keeps parameters at the form's values (the tiny pipeline test holds
+    // the seed's shared α2 and I0); a name the stage does not have is a one-line error naming
+    // the entry and the allowed names.
+    use granflow::calibrate::fit::load_form;
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let f = load_form(&write(
+        "hold.toml",
+        "name = \"h\"\n[stress_ratio]\nhold = [\"alpha2\", \"i0\"]\n",
+    ))
+    .unwrap();
+    assert_eq!(f.stress_ratio.hold, vec!["alpha2", "i0"]);
+    let bad = write(
+        "bad-hold.toml",
+        "name = \"h\"\n[stress_ratio]\nform = \"kinetic-blend\"\nhold = [\"i0\", \"alpha2\"]\n",
+    );
+    let msg = load_form(&bad).unwrap_err().to_string();
+    assert!(
+        msg.contains("bad-hold.toml")
+            && msg.contains("stress_ratio.hold[1]")
+            && msg.contains("eta_s, i0, exponent, kinetic"),
+        "{msg}"
+    );
+    assert_eq!(msg.lines().count(), 1, "{msg}");
+}

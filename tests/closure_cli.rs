@@ -404,3 +404,33 @@ fn a_calibrated_closure_off_its_mu_lines_warns_that_it_is_interpolated() {
     assert!(on.status.success());
     assert!(!String::from_utf8_lossy(&on.stderr).contains("warning"));
 }
+
+#[test]
+fn a_calibrated_closure_above_its_densest_dem_state_warns_that_it_is_extrapolated() {
+    // The shipped calibration's densest DEM state is φ = 0.626 (μ = 0, the last knot of its
+    // correction tables, validation/calibration/sweep.toml); its frictionless g0 pole lies at
+    // φ_c = 0.705, above random close packing, so φ = 0.65 still evaluates — with a warning.
+    let at = |phi: &str| {
+        granflow(&[
+            "closure",
+            "shear",
+            "--closure",
+            "closures/calibrated/granflow-dem.toml",
+            "--phi",
+            phi,
+            "--mu",
+            "0",
+        ])
+    };
+    let above = at("0.65");
+    assert!(above.status.success());
+    let err = String::from_utf8_lossy(&above.stderr);
+    assert!(
+        err.contains("warning:")
+            && err.contains("φ = 0.65 lies above the densest calibrated state φ = 0.626"),
+        "{err}"
+    );
+    let inside = at("0.6");
+    assert!(inside.status.success());
+    assert!(!String::from_utf8_lossy(&inside.stderr).contains("warning"));
+}

@@ -200,6 +200,11 @@ pub struct StressRatioForm {
     pub kinetic: f64,
     /// Points with φ below this do not enter the τ/p fit.
     pub phi_min: f64,
+    /// Parameters of this stage kept at the form's values instead of fitted, by name
+    /// (`"alpha2"`, `"i0"` for the seed δ; `"eta_s"`, `"i0"`, `"exponent"`, `"kinetic"` for
+    /// the blend): for a sweep too small to determine them all (the seed's shared α2 and I0
+    /// against a handful of dilute points run to a bound and make JᵀJ singular).
+    pub hold: Vec<String>,
 }
 
 /// Which points enter the fit.
@@ -289,6 +294,7 @@ impl Default for StressRatioForm {
             exponent: 1.5,
             kinetic: 1.0,
             phi_min: 0.0,
+            hold: Vec::new(),
         }
     }
 }
@@ -433,6 +439,20 @@ pub fn load_form(path: &Path) -> Result<FitForm, InputError> {
         1.0,
         true,
     )?;
+    let holdable: &[&str] = match f.stress_ratio.form {
+        StressRatioShape::Seed => &["eta_s", "alpha2", "i0"],
+        StressRatioShape::KineticBlend => &["eta_s", "i0", "exponent", "kinetic"],
+    };
+    for (k, name) in f.stress_ratio.hold.iter().enumerate() {
+        if !holdable.contains(&name.as_str()) {
+            return Err(InputError::Range {
+                path: path.to_owned(),
+                key: format!("stress_ratio.hold[{k}]"),
+                value: format!("{name:?}"),
+                allowed: format!("a parameter of this form: {}", holdable.join(", ")),
+            });
+        }
+    }
     if f.correction.form == CorrectionShape::DensityTable {
         let c = crate::input::Checker::new(path, "correction");
         crate::closures::correction::check_knots(&f.correction.phi, &c)?;
@@ -861,7 +881,12 @@ pub fn calibrate(
         .iter()
         .filter(|m| m.phi.mean >= form.stress_ratio.phi_min && m.stress_ratio.err > 0.0)
         .collect();
-    let free = free_parameters(&spec, |n| n.starts_with("stress_ratio."));
+    let held = |n: &str| {
+        let base = n.trim_start_matches("stress_ratio.");
+        let base = base.split('[').next().unwrap_or(base);
+        form.stress_ratio.hold.iter().any(|h| h == base)
+    };
+    let free = free_parameters(&spec, |n| n.starts_with("stress_ratio.") && !held(n));
     let domains: Vec<Domain> = free.iter().map(|q| Domain::within(q.bounds)).collect();
     let base = spec.clone();
     let res = |p: &[f64]| -> Vec<f64> {
@@ -887,15 +912,18 @@ pub fn calibrate(
             })
             .collect()
     };
-    let st = fit_stage(
-        &mut spec,
-        "stress ratio",
-        "τ/p against I",
-        res,
-        &free,
-        &domains,
-    )?;
-    stages.push(st);
+    // Every parameter held (`stress_ratio.hold`): the form's values stand, no stage to fit.
+    if !free.is_empty() {
+        let st = fit_stage(
+            &mut spec,
+            "stress ratio",
+            "τ/p against I",
+            res,
+            &free,
+            &domains,
+        )?;
+        stages.push(st);
+    }
 
     if form.correction.form == CorrectionShape::DensityTable {
         let ones = vec![vec![vec![1.0; form.correction.phi.len()]; nm]; ne];

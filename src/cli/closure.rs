@@ -197,6 +197,13 @@ fn shear(a: ShearArgs) -> anyhow::Result<()> {
         (None, None) => bail!("give --phi or --inertial-number"),
     };
     print!("{}", format_states(&states, a.format));
+    let densest = states
+        .iter()
+        .map(|s| s.phi)
+        .fold(f64::NEG_INFINITY, f64::max);
+    if let Some(note) = file.extrapolation_note(densest) {
+        eprintln!("warning: {note}");
+    }
     if let Some(out) = &a.out {
         let record = serde_json::json!({
             "provenance": Provenance::now(),

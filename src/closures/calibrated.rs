@@ -323,6 +323,22 @@ impl CalibratedSpec {
         })
     }
 
+    /// The closure at `phi` above the densest knot of its correction tables (the densest
+    /// DEM state of the calibration, where the factors are held constant) is extrapolated
+    /// in φ, towards the g0 pole φ_c(μ), which need not be a jamming point (0.705 at μ = 0:
+    /// validation/calibration/README.md, "φ_c(μ) and f(μ)"); `None` inside the tables or
+    /// without them.
+    pub fn extrapolation_note(&self, phi: f64) -> Option<String> {
+        let last = *self.correction.as_ref()?.phi.last()?;
+        (phi > last).then(|| {
+            format!(
+                "φ = {} lies above the densest calibrated state φ = {}: the closure there is extrapolated, not fitted to DEM data",
+                compact(phi),
+                compact(last)
+            )
+        })
+    }
+
     /// The ordinary kinetic-theory stack at the material's (e, μ).
     pub fn resolve(&self) -> KineticSpec {
         let Material { e, mu, .. } = self.material;

@@ -352,6 +352,17 @@ impl ClosureFile {
         Ok(self)
     }
 
+    /// A calibrated closure evaluated above its densest calibrated φ says so
+    /// ([`CalibratedSpec::extrapolation_note`]); `None` for every other closure.
+    pub fn extrapolation_note(&self, phi: f64) -> Option<String> {
+        match &self.spec {
+            ClosureSpec::Calibrated(c) => c
+                .extrapolation_note(phi)
+                .map(|n| format!("{}: {n}", self.path.display())),
+            _ => None,
+        }
+    }
+
     /// A calibrated closure evaluated off its (e, μ) lines says so
     /// ([`CalibratedSpec::interpolation_note`]); `None` for every other closure.
     pub fn interpolation_note(&self) -> Option<String> {
