@@ -9,6 +9,8 @@
 #      has the "left out" row): form-cross-validation.toml (φ = 0.4 on every line and six
 #      interior points) → cross-validation/; each interior μ line in turn, predicted by the
 #      interpolation through its neighbours → cross-validation-mu-<μ>/ and between-lines.md;
+#      the midpoint runs between the lines (midpoints.toml), left out of the shipped fit and
+#      predicted → cross-validation-midpoints/;
 #   3. the chute and Couette cases with the calibrated closure beside GD99 (`granflow compare`)
 #      → compare/<case>/compare.{csv,json,svg};
 #   4. the dilute finding (dilute-usf.py: DEM beside GD99 and the Grad solution of USF), and
@@ -55,6 +57,16 @@ for k in $(seq 1 $((${#mus[@]} - 2))); do
         sed "s/^| left out (cross-validation) /| $mu | ${mus[$((k - 1))]}, ${mus[$((k + 1))]} /" >> $between
 done
 cat $between
+# Between the lines at the shipped spacing: DEM runs at μ = 0.075, 0.25, 0.6 (midpoints.toml)
+# joined to the dataset and left out of the same fit (form-midpoints.toml), so that its ten
+# lines are the shipped closure's and the midpoints are predicted by its interpolation.
+if [ -f $here/midpoints/dem-data.csv ]; then
+    joined=$cv/with-midpoints.csv
+    { cat "$data"; grep -v '^#' $here/midpoints/dem-data.csv | tail -n +2; } > $joined
+    "$g" calibrate fit $joined --form $here/form-midpoints.toml --out $cv/midpoints.toml \
+        --report $here/cross-validation-midpoints
+    grep '^| left out' $here/cross-validation-midpoints/acceptance.md
+fi
 
 # The cases with the calibrated closure beside the closure they ship with (GD99 with the
 # friction the case needs) and plain GD99, at the case's restitution (e = 0.9) and μ = 0
