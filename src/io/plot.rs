@@ -360,9 +360,16 @@ fn dash_segments(line: &[(i32, i32)], (dash, gap): (u32, u32)) -> Vec<Vec<(i32, 
 }
 
 /// Axis tick text: short decimals, powers of ten as 1e4 rather than 10000.0; a tick
-/// within round-off of zero on an axis spanning `span` is 0 (not -1.11e-16).
-fn tick(v: f64, span: f64) -> String {
-    let v = if v.abs() < 1e-9 * span.abs() { 0.0 } else { v };
+/// within round-off of zero on an axis [`lo`, `hi`] that contains zero is 0 (not
+/// -1.11e-16). Only such an axis: a log axis spanning 1e-3 … 1e8 has ticks far below
+/// 1e-9 of its span that are not zero (they printed as 0).
+fn tick(v: f64, lo: f64, hi: f64) -> String {
+    let crosses_zero = lo <= 0.0 && hi >= 0.0;
+    let v = if crosses_zero && v.abs() < 1e-9 * (hi - lo).abs() {
+        0.0
+    } else {
+        v
+    };
     let a = v.abs();
     if a != 0.0 && !(1e-3..1e4).contains(&a) {
         // Log-axis ticks are 10^k computed in floating point (9.999999999999999e-6): four
@@ -548,8 +555,8 @@ fn draw_panel<DB: DrawingBackend>(
                 // every tick between them, and they run into each other.
                 .x_labels(6)
                 .y_labels(8)
-                .x_label_formatter(&|v| tick(*v, x1 - x0))
-                .y_label_formatter(&|v| tick(*v, y1 - y0))
+                .x_label_formatter(&|v| tick(*v, x0, x1))
+                .y_label_formatter(&|v| tick(*v, y0, y1))
                 .draw()
                 .map_err(|e| e.to_string())?;
             if let Some(w) = &panel.window {
@@ -743,12 +750,15 @@ mod tests {
         );
         // A bend of less than 90° stays one piece.
         assert_eq!(split_at_reversals(&[(0, 0), (10, 0), (20, 5)]).len(), 1);
-        assert_eq!(tick(-1.1102230246251565e-16, 1.0), "0");
-        assert_eq!(tick(1e6, 1e6), "1e6");
+        assert_eq!(tick(-1.1102230246251565e-16, -0.5, 0.5), "0");
+        assert_eq!(tick(1e6, 0.0, 1e6), "1e6");
+        // A log axis from 1e-3 to 1e8 keeps its small ticks (not rounded to 0).
+        assert_eq!(tick(0.1, 1e-3, 1e8), "0.1");
+        assert_eq!(tick(1e-3, 1e-3, 1e8), "0.001");
         // A log axis's 10^-5 as floating point computes it.
-        assert_eq!(tick(9.999999999999999e-6, 1.0), "1e-5");
-        assert_eq!(tick(2.5e-5, 1.0), "2.5e-5");
-        assert_eq!(tick(0.30000000000000004, 1.0), "0.3");
+        assert_eq!(tick(9.999999999999999e-6, 1e-6, 1.0), "1e-5");
+        assert_eq!(tick(2.5e-5, 1e-6, 1.0), "2.5e-5");
+        assert_eq!(tick(0.30000000000000004, 0.0, 1.0), "0.3");
     }
 
     #[test]
