@@ -150,9 +150,7 @@ pub fn parse_range(flag: &str, spec: &str) -> anyhow::Result<Vec<f64>> {
 
 fn load(path: &Path, e: Option<f64>, mu: Option<f64>) -> anyhow::Result<ClosureFile> {
     let file = ClosureFile::load(path)?.with_material(e, mu)?;
-    if let Some(note) = file.interpolation_note() {
-        eprintln!("warning: {note}");
-    }
+    file.warn_if_interpolated();
     Ok(file)
 }
 

@@ -374,6 +374,14 @@ impl ClosureFile {
         }
     }
 
+    /// Print [`Self::interpolation_note`] on stderr as a warning, if there is one (every
+    /// command that loads a closure at a material does).
+    pub fn warn_if_interpolated(&self) {
+        if let Some(note) = self.interpolation_note() {
+            eprintln!("warning: {note}");
+        }
+    }
+
     /// The closure's display name.
     pub fn name(&self) -> &str {
         match &self.spec {
@@ -424,8 +432,6 @@ impl ClosureFile {
 /// its (e, μ) lines says so on stderr ([`ClosureFile::interpolation_note`]).
 pub fn load_closure(path: &Path) -> Result<Box<dyn Closure>, InputError> {
     let file = ClosureFile::load(path)?;
-    if let Some(note) = file.interpolation_note() {
-        eprintln!("warning: {note}");
-    }
+    file.warn_if_interpolated();
     Ok(file.build())
 }
